@@ -1,0 +1,59 @@
+"""`lfg bench`: throughput benchmarks (reports, not tests)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def _ints(s: str) -> tuple[int, ...]:
+    from lfg.errors import LfgError
+
+    try:
+        v = tuple(int(x) for x in s.split(","))
+    except ValueError:
+        raise LfgError("batch-sizes", f"comma-separated positive integers, got {s!r}") from None
+    if not v or min(v) < 1:
+        raise LfgError("batch-sizes", f"comma-separated positive integers, got {s!r}")
+    return v
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("bench", help="benchmarks: sim")
+    which = p.add_subparsers(dest="which", required=True, metavar="WHAT")
+    s = which.add_parser("sim", help="simulator agent-steps/s (and mpe2 / JaxMARL if installed)")
+    s.add_argument("--batch-sizes", type=_ints, default=(1, 64, 1024, 8192))
+    s.add_argument("--agents", type=int, default=6)
+    s.add_argument("--goals", type=int, default=4)
+    s.add_argument("--steps", type=int, default=1000)
+    s.add_argument("--no-others", action="store_true", help="skip mpe2 and JaxMARL")
+    s.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    s.set_defaults(func=run_sim)
+
+
+def print_rows(rows: list[dict], as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    for r in rows:
+        if "skipped" in r:
+            print(f"{r['simulator']:<22} skipped: {r['skipped']}")
+            continue
+        print(
+            f"{r['simulator']:<22} batch {r['batch']:>6}  agents {r['agents']}  "
+            f"{r['agent_steps_per_s'] / 1e6:10.3f} M agent-steps/s"
+        )
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    from lfg.bench.sim import bench_sim
+
+    rows = bench_sim(
+        include_others=not args.no_others,
+        batch_sizes=args.batch_sizes,
+        n_agents=args.agents,
+        n_goals=args.goals,
+        n_steps=args.steps,
+    )
+    print_rows(rows, args.json)
+    return 0

@@ -1,0 +1,46 @@
+"""The `lfg` command: one subcommand a module, bad input -> one line and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from lfg.errors import LfgError
+
+# Subcommand modules; each has `add_parser(subparsers)` setting `func`.
+COMMANDS = ("simulate", "render", "bench", "demo", "importers")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import importlib
+
+    p = argparse.ArgumentParser(
+        prog="lfg",
+        description="Leader-follower graphs: simulate, learn and influence who leads whom.",
+    )
+    from lfg import __version__
+
+    p.add_argument("--version", action="version", version=f"lfg {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"lfg.cli.{name}").add_parser(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        rc = args.func(args)
+    except LfgError as e:
+        print(f"lfg {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"lfg {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

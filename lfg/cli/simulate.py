@@ -1,0 +1,73 @@
+"""`lfg simulate`: synthetic assigned-leader games to a Parquet dataset."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from lfg.errors import LfgError
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate assigned-leader games to a Parquet file")
+    p.add_argument("--players", type=int, required=True, help="agents per game (>= 1)")
+    p.add_argument("--goals", type=int, required=True, help="goals per game (>= 1)")
+    p.add_argument("--games", type=int, required=True, help="number of games (>= 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", required=True, help="output .parquet path")
+    p.add_argument("--noise", default="none", help="action noise: none, epsilon, boltzmann")
+    p.add_argument("--noise-level", type=float, default=0.0, help="epsilon or temperature")
+    p.add_argument(
+        "--balance",
+        choices=("auto", "yes", "no"),
+        default="auto",
+        help="equal counts of every leader configuration (auto: <= 3 players)",
+    )
+    p.add_argument("--max-steps", type=int, default=1000, help="time limit (default 1000)")
+    p.set_defaults(func=run)
+
+
+def check_out(path: str, suffix: str) -> Path:
+    out = Path(path)
+    if out.suffix != suffix:
+        raise LfgError("out", f"must end in {suffix}, got {str(out)!r}")
+    if out.exists() and out.is_dir():
+        raise LfgError("out", f"{out} is a directory")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from lfg.data.parquet import write_dataset
+    from lfg.data.simulate import simulate_dataset
+    from lfg.game.config import GameConfig
+    from lfg.humans.assigned import AssignedLeaderHumans
+    from lfg.humans.noise import NoiseConfig
+
+    out = check_out(args.out, ".parquet")
+    humans = AssignedLeaderHumans(noise=NoiseConfig(args.noise, args.noise_level))
+    if args.players < 1:
+        raise LfgError("players", f"must be >= 1, got {args.players}")
+    if args.goals < 1:
+        raise LfgError("goals", f"must be >= 1, got {args.goals}")
+    config = GameConfig(n_humans=args.players, n_goals=args.goals, max_steps=args.max_steps)
+    balanced = {"auto": None, "yes": True, "no": False}[args.balance]
+    t0 = time.perf_counter()
+    ds = simulate_dataset(
+        args.players,
+        args.goals,
+        args.games,
+        args.seed,
+        config=config,
+        humans=humans,
+        balanced=balanced,
+        progress=True,
+    )
+    sim_s = time.perf_counter() - t0
+    write_dataset(ds, out)
+    print(
+        f"wrote {ds.n_games} games ({int(ds.length.sum())} timesteps, mean length "
+        f"{ds.length.mean():.0f}) to {out} in {time.perf_counter() - t0:.1f} s "
+        f"(simulation {sim_s:.1f} s)"
+    )
+    return 0

@@ -1,0 +1,124 @@
+"""Play whole games: a human model and an optional robot policy, batched and jitted."""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from lfg.game.config import GameConfig
+from lfg.game.core import step
+from lfg.game.state import GameState
+
+
+class Trajectory(eqx.Module):
+    """A recorded batch of games (time first, then entities, batch axes last).
+
+    Attributes (R recorded states = steps + 1):
+        agent_pos: (R, A, 2, *B) float32.
+        action: (R, A, *B) int32 action taken in that state; -1 once the game is done.
+        leader: (R, A, *B) int32 ground-truth leader column; -1 for the robot.
+        goal_alive: (R, M, *B) bool.
+        length: (*B) int32 number of valid records (the final state included).
+        final: the state after the last step.
+    """
+
+    agent_pos: jax.Array
+    action: jax.Array
+    leader: jax.Array
+    goal_alive: jax.Array
+    length: jax.Array
+    final: GameState
+
+
+def _robot_action(robot, key, rstate, state, config):
+    if robot is None:
+        return None, rstate
+    return robot.act(key, rstate, state, config)
+
+
+@partial(jax.jit, static_argnums=(4, 5, 6, 7))
+def _play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
+    def one(carry, _):
+        state, hstate, rstate, key = carry
+        key, kh, kr = jax.random.split(key, 3)
+        acts, hstate2 = humans.act(kh, hstate, state, config)
+        lead = humans.leaders(hstate2, state, config)
+        if config.has_robot:
+            ra, rstate = _robot_action(robot, kr, rstate, state, config)
+            acts = jnp.concatenate([acts, ra[None]], axis=0)
+            lead = jnp.concatenate([lead, jnp.full((1,) + lead.shape[1:], -1, lead.dtype)])
+        rec = (
+            state.agent_pos,
+            jnp.where(state.done, -1, acts),
+            lead,
+            state.goal_alive,
+        )
+        return (step(state, acts, config), hstate2, rstate, key), rec
+
+    (state, hstate, rstate, key), rec = jax.lax.scan(
+        one, (state, hstate, rstate, key), None, length=n_steps
+    )
+    return key, state, hstate, rstate, rec
+
+
+def play(
+    key: jax.Array,
+    state: GameState,
+    config: GameConfig,
+    humans: Any,
+    robot: Any = None,
+    hstate: Any = None,
+    rstate: Any = None,
+    chunk: int = 100,
+) -> Trajectory:
+    """Play every game of `state` (batch axes last) to the end or `config.max_steps`.
+
+    Args:
+        humans: a `lfg.humans.base.HumanModel` (hashable settings object).
+        robot: a `lfg.planning.policy.RobotPolicy`; required when `config.has_robot`.
+        hstate, rstate: the models' memories; default `init(...)` from split keys.
+        chunk: steps per jitted scan; play stops early once every game is done.
+    """
+    if config.has_robot and robot is None:
+        from lfg.errors import LfgError
+
+        raise LfgError("robot", "the configuration has a robot but no robot policy was given")
+    kh, kr, key = jax.random.split(key, 3)
+    if hstate is None:
+        hstate = humans.init(kh, state, config)
+    if rstate is None and robot is not None:
+        rstate = robot.init(kr, state, config)
+    recs = []
+    left = config.max_steps - int(jnp.min(state.t))
+    while left > 0 and not bool(jnp.all(state.done)):
+        n = min(chunk, left)
+        key, state, hstate, rstate, rec = _play_chunk(
+            key, state, hstate, rstate, humans, robot, config, n
+        )
+        recs.append(rec)
+        left -= n
+    last_lead = humans.leaders(hstate, state, config)
+    if config.has_robot:
+        last_lead = jnp.concatenate(
+            [last_lead, jnp.full((1,) + last_lead.shape[1:], -1, last_lead.dtype)]
+        )
+    final_rec = (
+        state.agent_pos[None],
+        jnp.full((1, config.n_agents) + state.t.shape, -1, jnp.int32),
+        last_lead[None],
+        state.goal_alive[None],
+    )
+    parts = [jnp.concatenate([r[i] for r in recs] + [final_rec[i]], axis=0) for i in range(4)]
+    # Records past a game's end repeat its final state; `length` marks the valid prefix.
+    return Trajectory(
+        agent_pos=parts[0],
+        action=parts[1],
+        leader=parts[2],
+        goal_alive=parts[3],
+        length=state.t + 1,
+        final=state,
+    )

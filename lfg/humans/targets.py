@@ -1,0 +1,139 @@
+"""How a task-mode human picks and changes its target goal (not in the paper).
+
+Each rule is a small strategy with `initial` and `update`. See docs/game.md for why the
+default is `SocialTarget`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import jax
+import jax.numpy as jnp
+
+from lfg.game.config import GameConfig
+from lfg.game.state import GameState
+
+_INF = 1e9
+
+
+def goal_distances(state: GameState, config: GameConfig) -> jax.Array:
+    """(H, M, *B) distance from each human to each goal; dead goals are infinitely far."""
+    h = config.n_humans
+    d = state.agent_pos[:h, None] - state.goal_pos[None]
+    dist = jnp.sqrt(d[:, :, 0] ** 2 + d[:, :, 1] ** 2)
+    return jnp.where(state.goal_alive[None], dist, _INF)
+
+
+def switch_with_hysteresis(target: jax.Array, cost: jax.Array, margin: float) -> jax.Array:
+    """Move to the cheapest goal only if it beats the current one by more than `margin`.
+
+    target: (H, *B); cost: (H, M, *B). A dead current target (cost >= _INF) always yields.
+    """
+    best = jnp.argmin(cost, axis=1).astype(jnp.int32)
+    cur = jnp.take_along_axis(cost, target[:, None], axis=1)[:, 0]
+    low = jnp.min(cost, axis=1)
+    return jnp.where((low < cur - margin) | (cur >= _INF), best, target)
+
+
+class TargetRule(Protocol):
+    def initial(self, key: jax.Array, state: GameState, config: GameConfig) -> jax.Array:
+        """(H, *B) int32 goal index each human starts with."""
+        ...
+
+    def update(
+        self,
+        key: jax.Array,
+        target: jax.Array,
+        heading: jax.Array,
+        state: GameState,
+        config: GameConfig,
+    ) -> jax.Array:
+        """(H, *B) new goal index, given agents' smoothed headings (A, 2, *B)."""
+        ...
+
+
+@dataclass(frozen=True)
+class FixedTarget:
+    """A target drawn uniformly at reset and kept (no influence at all)."""
+
+    def initial(self, key, state, config):
+        shape = (config.n_humans,) + state.t.shape
+        return jax.random.randint(key, shape, 0, config.n_goals, jnp.int32)
+
+    def update(self, key, target, heading, wait, state, config):
+        return target
+
+
+@dataclass(frozen=True)
+class NearestTarget:
+    """The nearest live goal, switched only when another is nearer by `hysteresis` units.
+
+    Others influence it only indirectly (their repulsion and the crowd pull move the human).
+    """
+
+    hysteresis: float = 20.0
+
+    def initial(self, key, state, config):
+        return jnp.argmin(goal_distances(state, config), axis=1).astype(jnp.int32)
+
+    def update(self, key, target, heading, wait, state, config):
+        return switch_with_hysteresis(target, goal_distances(state, config), self.hysteresis)
+
+
+@dataclass(frozen=True)
+class SocialTarget:
+    """Nearest goal, discounted by where nearby agents (the robot too) are heading.
+
+    cost_g = dist(i, g) + crowd * dist(c_i, g)
+             - weight * sum_{j != i} exp(-dist(i, j) / range) * max(0, cos(v_j, g - q_j))
+             + impatience * wait_i * [g is i's target]
+
+    v_j is agent j's smoothed heading, c_i the centre of the other agents. A human switches
+    when another goal's cost is lower by more than `hysteresis`. So a nearby agent walking
+    toward a goal pulls the human's choice toward it (the simplest rule in which following
+    a leader can change one's goal), and a human left waiting alone at its goal slowly gives
+    up on it in favour of where the others are (without this, teams split over several
+    goals wait forever).
+    """
+
+    weight: float = 60.0
+    range: float = 80.0
+    crowd: float = 0.5
+    impatience: float = 1.0
+    hysteresis: float = 20.0
+
+    def initial(self, key, state, config):
+        return jnp.argmin(goal_distances(state, config), axis=1).astype(jnp.int32)
+
+    def cost(self, heading: jax.Array, state: GameState, config: GameConfig) -> jax.Array:
+        h, a = config.n_humans, config.n_agents
+        nb = state.t.ndim
+        dist = goal_distances(state, config)
+        to_goal = state.goal_pos[None] - state.agent_pos[:, None]  # (A, M, 2, *B)
+        norm_g = jnp.sqrt(to_goal[:, :, 0] ** 2 + to_goal[:, :, 1] ** 2)
+        norm_v = jnp.sqrt(heading[:, 0] ** 2 + heading[:, 1] ** 2)  # (A, *B)
+        dot = (to_goal * heading[:, None]).sum(axis=2)
+        cos = dot / jnp.maximum(norm_g * norm_v[:, None], 1e-9)
+        vote = jnp.maximum(cos, 0.0) * state.goal_alive[None]  # (A, M, *B)
+        dij = state.agent_pos[:h, None] - state.agent_pos[None]  # (H, A, 2, *B)
+        dij = jnp.sqrt(dij[:, :, 0] ** 2 + dij[:, :, 1] ** 2)
+        kern = jnp.exp(-dij / self.range)
+        kern = kern * ~jnp.eye(h, a, dtype=bool).reshape((h, a) + (1,) * nb)
+        social = (kern[:, :, None] * vote[None]).sum(axis=1)  # (H, M, *B)
+        w = kern > 0
+        wsum = jnp.maximum(w.sum(axis=1), 1)
+        centre = (w[:, :, None] * state.agent_pos[None]).sum(axis=1) / wsum[:, None]  # (H,2,*B)
+        dc = centre[:, None] - state.goal_pos[None]
+        crowd = jnp.sqrt(dc[:, :, 0] ** 2 + dc[:, :, 1] ** 2)
+        return dist + self.crowd * crowd - self.weight * social
+
+    def update(self, key, target, heading, wait, state, config):
+        cost = self.cost(heading, state, config)
+        own = jnp.arange(config.n_goals).reshape((1, -1) + (1,) * state.t.ndim) == target[:, None]
+        cost = cost + own * (self.impatience * wait)[:, None]
+        return switch_with_hysteresis(target, cost, self.hysteresis)
+
+
+TARGET_RULES = {"social": SocialTarget, "nearest": NearestTarget, "fixed": FixedTarget}

@@ -1,0 +1,107 @@
+"""Task-mode humans (the robot experiments, paper Sec. V "Task setup").
+
+Each human is attracted to its target goal (theta_goal = 0.6) and to the crowd centre
+(theta_crowd = 0.4) and repelled (theta_repel = 1) by every other agent and every live
+non-target goal. Its target goal follows a `TargetRule`; the target is its ground-truth
+leader.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from lfg.errors import LfgError
+from lfg.game.config import GameConfig
+from lfg.game.state import GameState
+from lfg.humans.fields import gather_cols, obstacle_weights, one_hot_cols
+from lfg.humans.noise import NoiseConfig, choose_action
+from lfg.humans.potential import FieldConfig, force
+from lfg.humans.targets import SocialTarget, TargetRule
+
+
+class TaskState(eqx.Module):
+    """target: (H, *B) int32 goal index; heading: (A, 2, *B) smoothed agent velocities;
+    wait: (H, *B) int32 steps spent within capture range of the (uncaptured) target."""
+
+    target: jax.Array
+    heading: jax.Array
+    wait: jax.Array
+
+
+@dataclass(frozen=True)
+class TaskHumans:
+    """Goal-seeking, crowd-following humans.
+
+    Attributes:
+        theta_goal, theta_crowd, theta_repel: paper Sec. V weights (0.6, 0.4, 1).
+        crowd_includes_robot: the crowd centre averages every other agent, the robot too
+            (humans take the robot for a teammate; this is how it can pull them).
+        heading_decay: weight of the newest step in the smoothed heading (an EMA).
+        target_rule: how the target goal is chosen and changed.
+    """
+
+    field: FieldConfig = dc_field(default_factory=FieldConfig)
+    noise: NoiseConfig = dc_field(default_factory=NoiseConfig)
+    theta_goal: float = 0.6
+    theta_crowd: float = 0.4
+    theta_repel: float = 1.0
+    crowd_includes_robot: bool = True
+    heading_decay: float = 0.1
+    target_rule: TargetRule = dc_field(default_factory=SocialTarget)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.heading_decay <= 1.0:
+            raise LfgError("heading_decay", f"must be in (0, 1], got {self.heading_decay!r}")
+
+    def init(self, key: jax.Array, state: GameState, config: GameConfig) -> TaskState:
+        return TaskState(
+            target=self.target_rule.initial(key, state, config),
+            heading=jnp.zeros_like(state.agent_pos),
+            wait=jnp.zeros((config.n_humans,) + state.t.shape, jnp.int32),
+        )
+
+    def crowd_centre(self, state: GameState, config: GameConfig) -> jax.Array:
+        """(H, 2, *B): mean position of the other agents (self excluded)."""
+        h, a = config.n_humans, config.n_agents
+        nb = state.t.ndim
+        include = ~jnp.eye(h, a, dtype=bool)
+        if config.has_robot and not self.crowd_includes_robot:
+            include = include.at[:, config.robot_index].set(False)
+        w = include.astype(jnp.float32)
+        n = jnp.maximum(w.sum(axis=1), 1.0)
+        w = (w / n[:, None]).reshape((h, a) + (1,) * nb)
+        c = (w[:, :, None] * state.agent_pos[None]).sum(axis=1)
+        # Alone in the game: the crowd is oneself (no pull).
+        return jnp.where(jnp.asarray(w.sum() > 0), c, state.agent_pos[:h])
+
+    def act(self, key, hstate: TaskState, state: GameState, config: GameConfig):
+        h, a = config.n_humans, config.n_agents
+        heading = (1 - self.heading_decay) * hstate.heading + self.heading_decay * state.agent_vel
+        target = self.target_rule.update(key, hstate.target, heading, hstate.wait, state, config)
+        goal_xy = gather_cols(state.goal_pos, target)
+        d = state.agent_pos[:h] - goal_xy
+        arrived = (d[:, 0] ** 2 + d[:, 1] ** 2) <= config.capture_radius**2
+        wait = jnp.where((target == hstate.target) & arrived, hstate.wait + 1, 0)
+        crowd = self.crowd_centre(state, config)
+        attract = jnp.stack([goal_xy, crowd], axis=1)  # (H, 2, 2, *B)
+        w_att = jnp.broadcast_to(
+            jnp.asarray([self.theta_goal, self.theta_crowd], jnp.float32).reshape(
+                (1, 2) + (1,) * state.t.ndim
+            ),
+            (h, 2) + state.t.shape,
+        )
+        if a == 1:
+            w_att = w_att.at[:, 1].set(0.0)
+        not_obs = one_hot_cols(target + a, config.n_entities) > 0
+        w_rep = self.theta_repel * obstacle_weights(state, config, not_obs)
+        f = force(state.agent_pos[:h], attract, w_att, state.entity_pos(), w_rep, self.field)
+        k_noise = jax.random.fold_in(key, 1)
+        return choose_action(k_noise, f, self.field, self.noise), TaskState(target, heading, wait)
+
+    def leaders(self, hstate: TaskState, state: GameState, config: GameConfig):
+        return hstate.target + config.n_agents
