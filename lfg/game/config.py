@@ -94,7 +94,13 @@ class GameConfig:
 
     @classmethod
     def for_task(cls, n_players: int, n_goals: int, **overrides: Any) -> GameConfig:
-        """The paper's Sec. V setup: n players = (n - 1) humans + 1 robot, n - 2 to capture."""
+        """The paper's Sec. V setup: n players = (n - 1) humans + 1 robot, n - 2 to capture.
+
+        The robot does not count towards a capture (`robot_captures=False`): with it
+        counting, a robot parked on a goal would end a 3-player game at once, and the
+        paper's to_farthest_goal baseline (which does just that) would not last as long as
+        the random one (Table II: 132.8 vs 129.2 steps). See docs/game.md.
+        """
         if not isinstance(n_players, int) or n_players < 2:
             raise LfgError("players", f"a robot task needs >= 2 players, got {n_players!r}")
         kw: dict[str, Any] = dict(
@@ -102,6 +108,7 @@ class GameConfig:
             n_goals=n_goals,
             has_robot=True,
             capture_count=max(1, n_players - 2),
+            robot_captures=False,
         )
         kw.update(overrides)
         return cls(**kw)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from functools import partial
 from typing import Any
 
 import equinox as eqx
@@ -40,8 +39,9 @@ def _robot_action(robot, key, rstate, state, config):
     return robot.act(key, rstate, state, config)
 
 
-@partial(jax.jit, static_argnums=(4, 5, 6, 7))
+@eqx.filter_jit
 def _play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
+    # filter_jit: settings objects are static, a policy's arrays (model weights) are traced.
     def one(carry, _):
         state, hstate, rstate, key = carry
         key, kh, kr = jax.random.split(key, 3)
@@ -73,6 +73,7 @@ def play(
     robot: Any = None,
     hstate: Any = None,
     rstate: Any = None,
+    task: Any = None,
     chunk: int = 100,
 ) -> Trajectory:
     """Play every game of `state` (batch axes last) to the end or `config.max_steps`.
@@ -81,6 +82,7 @@ def play(
         humans: a `lfg.humans.base.HumanModel` (hashable settings object).
         robot: a `lfg.planning.policy.RobotPolicy`; required when `config.has_robot`.
         hstate, rstate: the models' memories; default `init(...)` from split keys.
+        task: the robot's `lfg.planning.task.TaskSpec` (default: no task).
         chunk: steps per jitted scan; play stops early once every game is done.
     """
     if config.has_robot and robot is None:
@@ -91,7 +93,11 @@ def play(
     if hstate is None:
         hstate = humans.init(kh, state, config)
     if rstate is None and robot is not None:
-        rstate = robot.init(kr, state, config)
+        if task is None:
+            from lfg.planning.task import free_task
+
+            task = free_task(state.t.shape)
+        rstate = robot.init(kr, state, config, task)
     recs = []
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(state.done)):

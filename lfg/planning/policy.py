@@ -1,7 +1,8 @@
 """The robot-policy interface and the simplest policies.
 
-A policy is a frozen (hashable) dataclass of settings; its per-game memory (`rstate`) is a
-separate pytree. A new strategy is one new file implementing `init` and `act`.
+A policy is a frozen, hashable settings object or an Equinox module (its arrays, e.g.
+model weights, are traced, everything else is static); its per-game memory (`rstate`) is
+a separate pytree. A new strategy is one new file implementing `init` and `act`.
 """
 
 from __future__ import annotations
@@ -15,14 +16,15 @@ import jax.numpy as jnp
 from lfg.game.config import GameConfig
 from lfg.game.core import N_ACTIONS, STAY
 from lfg.game.state import GameState
+from lfg.planning.task import TaskSpec
 
 
 @runtime_checkable
 class RobotPolicy(Protocol):
     """Chooses the robot's action each step."""
 
-    def init(self, key: jax.Array, state: GameState, config: GameConfig) -> Any:
-        """The policy's memory for a fresh game (any pytree; `None` is fine)."""
+    def init(self, key: jax.Array, state: GameState, config: GameConfig, task: TaskSpec) -> Any:
+        """The policy's memory for fresh games (any pytree; `None` is fine)."""
         ...
 
     def act(
@@ -36,7 +38,7 @@ class RobotPolicy(Protocol):
 class StayRobot:
     """A robot that never moves."""
 
-    def init(self, key, state, config):
+    def init(self, key, state, config, task):
         return None
 
     def act(self, key, rstate, state, config):
@@ -47,7 +49,7 @@ class StayRobot:
 class RandomRobot:
     """Uniformly random actions (the paper's "random" baseline)."""
 
-    def init(self, key, state, config):
+    def init(self, key, state, config, task):
         return None
 
     def act(self, key, rstate, state, config):

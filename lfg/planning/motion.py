@@ -1,0 +1,42 @@
+"""Moving the robot toward a point with the five discrete actions."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from lfg.game.config import GameConfig
+from lfg.game.state import GameState
+
+
+def move_toward(pos: jax.Array, target: jax.Array, speed: float) -> jax.Array:
+    """(*B) int32 action along the axis of the larger gap; stay once within half a step.
+
+    pos, target: (2, *B).
+    """
+    dx = target[0] - pos[0]
+    dy = target[1] - pos[1]
+    vertical = jnp.abs(dy) >= jnp.abs(dx)
+    a = jnp.where(vertical, jnp.where(dy > 0, 1, 2), jnp.where(dx < 0, 3, 4))
+    close = jnp.maximum(jnp.abs(dx), jnp.abs(dy)) < 0.5 * speed
+    return jnp.where(close, 0, a).astype(jnp.int32)
+
+
+def robot_pos(state: GameState, config: GameConfig) -> jax.Array:
+    """(2, *B) the robot's position."""
+    return state.agent_pos[config.robot_index]
+
+
+def pick(points: jax.Array, index: jax.Array) -> jax.Array:
+    """(2, *B) row `index` (*B) of points (K, 2, *B) (a select chain: fuses batch-last)."""
+    out = points[0]
+    for k in range(1, points.shape[0]):
+        out = jnp.where(index == k, points[k], out)
+    return out
+
+
+def human_goal_distances(state: GameState, config: GameConfig) -> jax.Array:
+    """(H, M, *B) distance of each human to each goal."""
+    h = config.n_humans
+    d = state.agent_pos[:h, None] - state.goal_pos[None]
+    return jnp.sqrt(d[:, :, 0] ** 2 + d[:, :, 1] ** 2)
