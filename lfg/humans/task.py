@@ -19,6 +19,7 @@ from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 from lfg.humans.fields import gather_cols, obstacle_weights, one_hot_cols
+from lfg.humans.follow import NONE, FollowRule, FollowState, init_follow, update_follow
 from lfg.humans.noise import NoiseConfig, choose_action
 from lfg.humans.potential import FieldConfig, force
 from lfg.humans.targets import SocialTarget, TargetRule
@@ -26,11 +27,13 @@ from lfg.humans.targets import SocialTarget, TargetRule
 
 class TaskState(eqx.Module):
     """target: (H, *B) int32 goal index; heading: (A, 2, *B) smoothed agent velocities;
-    wait: (H, *B) int32 steps spent within capture range of the (uncaptured) target."""
+    wait: (H, *B) int32 steps spent within capture range of the (uncaptured) target;
+    follow: whom each human follows (`lfg.humans.follow`)."""
 
     target: jax.Array
     heading: jax.Array
     wait: jax.Array
+    follow: FollowState
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,8 @@ class TaskHumans:
             (humans take the robot for a teammate; this is how it can pull them).
         heading_decay: weight of the newest step in the smoothed heading (an EMA).
         target_rule: how the target goal is chosen and changed.
+        follow_rule: when a human follows another agent (its leader is then that agent,
+            attracted with `theta_goal`, while it keeps its own target goal in mind).
     """
 
     field: FieldConfig = dc_field(default_factory=FieldConfig)
@@ -53,6 +58,7 @@ class TaskHumans:
     crowd_includes_robot: bool = True
     heading_decay: float = 0.1
     target_rule: TargetRule = dc_field(default_factory=SocialTarget)
+    follow_rule: FollowRule = dc_field(default_factory=FollowRule)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.heading_decay <= 1.0:
@@ -63,6 +69,7 @@ class TaskHumans:
             target=self.target_rule.initial(key, state, config),
             heading=jnp.zeros_like(state.agent_pos),
             wait=jnp.zeros((config.n_humans,) + state.t.shape, jnp.int32),
+            follow=init_follow(config, state.t.shape),
         )
 
     def crowd_centre(self, state: GameState, config: GameConfig) -> jax.Array:
@@ -83,10 +90,14 @@ class TaskHumans:
         h, a = config.n_humans, config.n_agents
         heading = (1 - self.heading_decay) * hstate.heading + self.heading_decay * state.agent_vel
         target = self.target_rule.update(key, hstate.target, heading, hstate.wait, state, config)
+        follow = update_follow(self.follow_rule, hstate.follow, heading, state, config)
+        following = follow.leader != NONE
         goal_xy = gather_cols(state.goal_pos, target)
         d = state.agent_pos[:h] - goal_xy
         arrived = (d[:, 0] ** 2 + d[:, 1] ** 2) <= config.capture_radius**2
-        wait = jnp.where((target == hstate.target) & arrived, hstate.wait + 1, 0)
+        wait = jnp.where((target == hstate.target) & arrived & ~following, hstate.wait + 1, 0)
+        lead_xy = gather_cols(state.agent_pos, jnp.maximum(follow.leader, 0))
+        goal_xy = jnp.where(following[:, None], lead_xy, goal_xy)
         crowd = self.crowd_centre(state, config)
         attract = jnp.stack([goal_xy, crowd], axis=1)  # (H, 2, 2, *B)
         w_att = jnp.broadcast_to(
@@ -101,7 +112,9 @@ class TaskHumans:
         w_rep = self.theta_repel * obstacle_weights(state, config, not_obs)
         f = force(state.agent_pos[:h], attract, w_att, state.entity_pos(), w_rep, self.field)
         k_noise = jax.random.fold_in(key, 1)
-        return choose_action(k_noise, f, self.field, self.noise), TaskState(target, heading, wait)
+        new = TaskState(target, heading, wait, follow)
+        return choose_action(k_noise, f, self.field, self.noise), new
 
     def leaders(self, hstate: TaskState, state: GameState, config: GameConfig):
-        return hstate.target + config.n_agents
+        f = hstate.follow.leader
+        return jnp.where(f != NONE, f, hstate.target + config.n_agents)

@@ -1,0 +1,218 @@
+"""The leader-follower-graph planner of Eq. 2 (paper Sec. IV-B) as a robot policy.
+
+Each planning step the robot tries every action a: it predicts the next k raw steps
+(humans keep their current velocity, the robot repeats a), feeds them to the streaming
+leadership model from its current state, and takes the action whose predicted scores
+w^{t+k}(a) maximise the objective. All actions of all games run as one batch.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from lfg.errors import LfgError
+from lfg.game.config import GameConfig
+from lfg.game.core import N_ACTIONS
+from lfg.game.state import GameState
+from lfg.graph import most_influential_leader_unchecked, prune_greedy_unchecked
+from lfg.planning.motion import move_toward
+from lfg.planning.objectives import FollowRobot, LeadToGoal
+from lfg.planning.task import TaskSpec
+
+TARGETS = ("closest", "influential", "task")
+# Unit displacement of each action, as (dx, dy) rows.
+_DELTA = jnp.array([[0.0, 0.0], [0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
+
+
+class PlannerState(eqx.Module):
+    """stream: the model's streaming state over the real game; vel: (G, A, 2) smoothed
+    velocities; action: (G,) the committed action; target: (G,) the targeted human;
+    task: the task; w: (G, A, A + M) current scores."""
+
+    stream: Any
+    vel: jax.Array
+    action: jax.Array
+    target: jax.Array
+    task: TaskSpec
+    w: jax.Array
+
+
+def pick_rows(x: jax.Array, index: jax.Array) -> jax.Array:
+    """(G, 2) rows x[g, index[g]] of x (G, A, 2)."""
+    return jnp.take_along_axis(x, index[:, None, None], axis=1)[:, 0]
+
+
+def batch_first_positions(state: GameState) -> jax.Array:
+    """(G, A, 2) agent positions of a batch-last state with one batch axis."""
+    return jnp.moveaxis(state.agent_pos, -1, 0)
+
+
+def predict_positions(
+    pos: jax.Array, vel: jax.Array, config: GameConfig, horizon: int
+) -> jax.Array:
+    """Constant-velocity futures for every robot action (paper Sec. IV-B).
+
+    pos, vel: (G, A, 2) positions and human velocities now. Humans keep `vel`; the robot
+    repeats action a at its speed. Returns (k, N_ACTIONS, G, A, 2) positions at steps
+    t + 1 .. t + k, clipped to the canvas.
+    """
+    r = config.robot_index
+    h = jnp.arange(1, horizon + 1, dtype=jnp.float32)[:, None, None, None, None]
+    p = jnp.broadcast_to(pos + h * vel, (horizon, N_ACTIONS) + pos.shape)
+    robot = pos[None, None, :, r] + h[..., 0] * (config.robot_speed * _DELTA[None, :, None, :])
+    p = p.at[:, :, :, r].set(robot)
+    return jnp.clip(p, 0.0, config.canvas)
+
+
+class LFGPolicy(eqx.Module):
+    """Plan with the leader-follower graph (Eq. 2).
+
+    Attributes:
+        params: the leadership model's `ModelParams` (traced arrays).
+        objective: the r of Eq. 2, e.g. `FollowRobot()` (Eq. 3/4) or `LeadToGoal()` (Eq. 5).
+        target: "closest" (the human nearest the robot: LFG_closest_pursuer), "influential"
+            (i* of the current graph: LFG_influential_pursuer) or "task" (the task's human).
+        horizon: k, raw steps predicted ahead (at least the model's down-sampling factor,
+            so that the prediction reaches at least one new model observation).
+        replan_every: raw steps between decisions; the action is held in between. Default:
+            the model's down-sampling factor (the scores only change that often).
+        vel_decay: weight of the newest step in the humans' velocity estimate.
+        flat: when no action changes the objective by more than this, the robot is too far
+            to influence its target and heads for the point `lead` steps ahead of it
+            instead (the "pursuer" of the paper's policy names). 0 disables.
+        lead: steps ahead of the target human the robot aims for when pursuing.
+    """
+
+    params: Any
+    objective: Any = eqx.field(static=True)
+    target: str = eqx.field(static=True, default="influential")
+    horizon: int = eqx.field(static=True, default=20)
+    replan_every: int = eqx.field(static=True, default=0)
+    vel_decay: float = eqx.field(static=True, default=0.2)
+    flat: float = eqx.field(static=True, default=0.01)
+    lead: float = eqx.field(static=True, default=20.0)
+
+    def __check_init__(self) -> None:
+        if self.target not in TARGETS:
+            raise LfgError("target", f"unknown target rule {self.target!r}; allowed {TARGETS}")
+        if not isinstance(self.horizon, int) or self.horizon < 1:
+            raise LfgError(
+                "k", f"the planning horizon k must be an integer >= 1, got {self.horizon!r}"
+            )
+
+    @property
+    def every(self) -> int:
+        return self.replan_every or int(self.params.config.downsample)
+
+    def init(self, key, state: GameState, config: GameConfig, task: TaskSpec) -> PlannerState:
+        from lfg.model import streaming
+
+        if not config.has_robot:
+            raise LfgError("config", "the LFG planner needs a robot in the game (has_robot)")
+        if state.t.ndim != 1:
+            raise LfgError("state", "the LFG planner takes a batch-last state with one batch axis")
+        g = state.t.shape[0]
+        goal_pos = jnp.moveaxis(state.goal_pos, -1, 0)
+        stream = streaming.init_stream(self.params, goal_pos, config.n_agents)
+        a, m = config.n_agents, config.n_goals
+        return PlannerState(
+            stream=stream,
+            vel=jnp.zeros((g, a, 2)),
+            action=jnp.zeros((g,), jnp.int32),
+            target=jnp.zeros((g,), jnp.int32),
+            task=task,
+            w=jnp.zeros((g, a, a + m)),
+        )
+
+    def choose_target(self, w: jax.Array, state: GameState, config: GameConfig, task: TaskSpec):
+        """(G,) int32 the human to influence."""
+        h, r = config.n_humans, config.robot_index
+        if self.target == "task":
+            return jnp.maximum(task.target_human, 0)
+        pos = batch_first_positions(state)
+        if self.target == "closest":
+            d = jnp.linalg.norm(pos[:, :h] - pos[:, r : r + 1], axis=-1)
+            return jnp.argmin(d, axis=-1).astype(jnp.int32)
+        leader = prune_greedy_unchecked(w)
+        exclude = jnp.zeros(w.shape[:-1], bool).at[..., r].set(True)
+        # Cooperative: ignore humans already bound for g* (paper Fig. 6d).
+        goal = task.optimal_goal[:, None] if task.kind == "cooperative" else jnp.asarray(-1)
+        best = most_influential_leader_unchecked(
+            leader, config.n_agents, exclude_goal=goal, exclude_mask=exclude, w=w
+        )
+        fallback = self.choose_target_closest(state, config)
+        return jnp.where(best >= 0, best, fallback).astype(jnp.int32)
+
+    def choose_target_closest(self, state: GameState, config: GameConfig) -> jax.Array:
+        h, r = config.n_humans, config.robot_index
+        pos = batch_first_positions(state)
+        d = jnp.linalg.norm(pos[:, :h] - pos[:, r : r + 1], axis=-1)
+        return jnp.argmin(d, axis=-1).astype(jnp.int32)
+
+    def predict_scores(self, rs: PlannerState, state: GameState, config: GameConfig):
+        """(N_ACTIONS, G, A, A + M) scores after k predicted steps for each robot action."""
+        from lfg.model import streaming
+
+        pos = batch_first_positions(state)  # (G, A, 2)
+        g, a = pos.shape[:2]
+        alive = jnp.moveaxis(state.goal_alive, -1, 0)
+        tile = lambda x: jnp.broadcast_to(x, (N_ACTIONS,) + x.shape).reshape(
+            (N_ACTIONS * x.shape[0],) + x.shape[1:]
+        )
+        stream = jax.tree.map(lambda x: tile(x) if x.ndim > 0 else x, rs.stream)
+        future = predict_positions(pos, rs.vel, config, self.horizon)  # (k, N_ACTIONS, G, A, 2)
+        present = jnp.ones((N_ACTIONS * g, a), bool)
+        alive_t = tile(alive)
+
+        def one(stream, p):
+            return streaming.step(
+                self.params, stream, p.reshape(N_ACTIONS * g, a, 2), present, alive_t
+            )
+
+        stream, ws = jax.lax.scan(one, stream, future)
+        return ws[-1].reshape((N_ACTIONS, g) + ws.shape[2:])
+
+    def act(self, key, rs: PlannerState, state: GameState, config: GameConfig):
+        from lfg.model import streaming
+
+        pos = batch_first_positions(state)
+        vel_now = jnp.moveaxis(state.agent_vel, -1, 0)
+        vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * vel_now
+        present = jnp.ones(pos.shape[:2], bool)
+        alive = jnp.moveaxis(state.goal_alive, -1, 0)
+        stream, w = streaming.step(self.params, rs.stream, pos, present, alive)
+        rs = PlannerState(stream, vel, rs.action, rs.target, rs.task, w)
+        t = state.t.max()
+
+        def plan(rs: PlannerState):
+            target = self.choose_target(rs.w, state, config, rs.task)
+            w_pred = self.predict_scores(rs, state, config)  # (N_ACTIONS, G, A, A + M)
+            value = self.objective(
+                w_pred, jnp.broadcast_to(target, w_pred.shape[:2]), rs.task, config
+            )
+            action = jnp.argmax(value, axis=0).astype(jnp.int32)
+            if self.flat > 0:
+                pos = batch_first_positions(state)
+                ahead = pick_rows(pos, target) + self.lead * pick_rows(rs.vel, target)
+                chase = move_toward(pos[:, config.robot_index].T, ahead.T, config.robot_speed)
+                spread = value.max(axis=0) - value.min(axis=0)
+                action = jnp.where(spread < self.flat, chase, action)
+            return PlannerState(rs.stream, rs.vel, action, target, rs.task, rs.w)
+
+        rs = jax.lax.cond(t % self.every == 0, plan, lambda s: s, rs)
+        return rs.action, rs
+
+
+def lfg_pursuer(model: Any, target: str, task_kind: str, **kw: Any) -> LFGPolicy:
+    """The paper's LFG_closest_pursuer / LFG_influential_pursuer / edge-task policy.
+
+    Adversarial and edge tasks maximise w_{i, r} (Eq. 3/4); the cooperative task maximises
+    w_{i, r} + w_{r, g*} (Eq. 5).
+    """
+    params = getattr(model, "params", model)
+    objective = LeadToGoal() if task_kind == "cooperative" else FollowRobot()
+    return LFGPolicy(params=params, objective=objective, target=target, **kw)

@@ -1,0 +1,79 @@
+"""Objectives r of Eq. 2: plain functions of the predicted leadership scores.
+
+An objective is any callable `value(w, target, task, config) -> (...)` where
+w: (..., A, A + M) predicted scores (columns: agents then goals), target: (...) int32 the
+human the policy currently targets, task: the `TaskSpec` (g*, a given human), config: the
+`GameConfig` (robot index). Write your own in a few lines; the planner maximises it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+
+from lfg.game.config import GameConfig
+from lfg.planning.task import TaskSpec
+
+
+def score(w: jax.Array, follower: jax.Array, column: jax.Array | int) -> jax.Array:
+    """w[..., follower, column] for per-game follower (and column) indices."""
+    rows = jnp.take_along_axis(w, jnp.asarray(follower)[..., None, None], axis=-2)[..., 0, :]
+    col = jnp.broadcast_to(jnp.asarray(column), rows.shape[:-1])
+    return jnp.take_along_axis(rows, col[..., None], axis=-1)[..., 0]
+
+
+@dataclass(frozen=True)
+class FollowRobot:
+    """Eq. 3 / Eq. 4: maximise w_{i, r}, the probability that the target human follows the
+    robot (i = a given human for the edge task, i* for distraction)."""
+
+    def __call__(self, w, target, task: TaskSpec, config: GameConfig):
+        return score(w, target, config.robot_index)
+
+
+@dataclass(frozen=True)
+class MakeFollow:
+    """Eq. 3: maximise w_{j, i} (agent `follower` follows agent `leader`)."""
+
+    follower: int
+    leader: int
+
+    def __call__(self, w, target, task, config):
+        return w[..., self.follower, self.leader]
+
+
+@dataclass(frozen=True)
+class RemoveEdge:
+    """Eq. 3, second form: minimise w_{i, j} (break the edge i -> j)."""
+
+    follower: int
+    leader: int
+
+    def __call__(self, w, target, task, config):
+        return -w[..., self.follower, self.leader]
+
+
+@dataclass(frozen=True)
+class LeadToGoal:
+    """Eq. 5: w_{i*, r} + w_{r, g*}.
+
+    The paper writes the second term w_{r* g*}; we read it as the robot's own score of
+    following g* (the model's belief that the robot heads for g*), so that the robot becomes
+    i*'s leader *while* visibly leading to g*: by transitivity i* then heads for g*.
+    (docs/planning.md discusses the reading.)
+    """
+
+    goal_weight: float = 1.0
+
+    def __call__(self, w, target, task: TaskSpec, config: GameConfig):
+        r = config.robot_index
+        g = config.n_agents + jnp.maximum(task.optimal_goal, 0)
+        return score(w, target, r) + self.goal_weight * score(w, jnp.full_like(target, r), g)
+
+
+OBJECTIVES = {
+    "follow_robot": FollowRobot,
+    "lead_to_goal": LeadToGoal,
+}
