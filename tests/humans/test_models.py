@@ -55,7 +55,11 @@ def test_task_humans_reach_a_lone_goal_and_report_it_as_leader():
     tr = play(jax.random.key(3), s, c, TaskHumans(), StayRobot())
     assert (np.asarray(tr.final.first_captured) == 0).mean() > 0.9
     lead = np.asarray(tr.leader)
-    assert (lead[:, :3] == c.n_agents).all() and (lead[:, 3] == -1).all()
+    # A human's leader is the lone goal, or another human it follows; never itself.
+    humans = lead[:, :3]
+    assert np.isin(humans, [0, 1, 2, c.n_agents]).all() and (lead[:, 3] == -1).all()
+    assert (humans == c.n_agents).mean() > 0.8
+    assert all((humans[:, i] != i).all() for i in range(3))
 
 
 def test_fixed_target_never_changes_and_nearest_starts_nearest():
@@ -84,3 +88,22 @@ def test_social_rule_lets_a_nearby_agent_heading_to_a_goal_pull_the_target():
     assert int(rule.update(None, target, heading_right, wait, s, c)[0]) == 1
     # A human waiting long alone at its goal gives up on it.
     assert int(rule.update(None, target, still, jnp.array([200]), s, c)[0]) == 1
+
+
+def test_a_human_follows_an_agent_walking_just_ahead_in_its_direction():
+    from lfg.humans.follow import FollowRule, init_follow, update_follow
+
+    c = GameConfig.for_task(2, 1)  # one human and the robot
+    s = make_state([[100.0, 100.0], [100.0, 120.0]], [[400.0, 400.0]], c)
+    rule = FollowRule()
+    fs = init_follow(c, ())
+    up = jnp.array([[0.0, 1.0], [0.0, 5.0]])
+    fs = update_follow(rule, fs, up, s, c)
+    assert int(fs.leader[0]) == 1  # the robot, 20 units ahead, walking the same way
+    # Walking head-on at the human does not make it a leader.
+    fs2 = update_follow(rule, init_follow(c, ()), jnp.array([[0.0, 1.0], [0.0, -5.0]]), s, c)
+    assert int(fs2.leader[0]) == -1
+    # Once the leader is out of range, the human lets go and cools down.
+    far = make_state([[100.0, 100.0], [100.0, 300.0]], [[400.0, 400.0]], c)
+    fs3 = update_follow(rule, fs, up, far, c)
+    assert int(fs3.leader[0]) == -1 and int(fs3.clock[0]) < 0
