@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import jax
@@ -89,3 +90,37 @@ def run_cell(
             trajectory=tr if keep_trajectories else None,
         )
     return out
+
+
+@lru_cache(maxsize=4)
+def _load(model_path: str) -> Any:
+    from lfg.model.checkpoint import load_model
+
+    return load_model(model_path)
+
+
+def run_policy_job(
+    kind: str,
+    n_players: int,
+    n_goals: int,
+    n_games: int,
+    seed: int,
+    policy: str,
+    model_path: str | None,
+    horizon: int = 20,
+) -> dict[str, list]:
+    """One policy in one cell, by names only (so it can run as a Ray task).
+
+    Returns per-game lists: game_time, success, captured.
+    """
+    from lfg.planning.registry import MODEL_POLICIES, make_policy
+
+    model = _load(model_path) if policy in MODEL_POLICIES else None
+    pol = make_policy(policy, kind, model, **({"horizon": horizon} if model else {}))
+    cell = CellSpec(kind, n_players, n_goals, n_games, seed)
+    o = run_cell(cell, {policy: pol})[policy]
+    return {
+        "game_time": o.game_time.tolist(),
+        "success": o.success.tolist(),
+        "captured": o.captured.tolist(),
+    }

@@ -1,0 +1,373 @@
+"""`lfg reproduce`: every result of the paper, side by side with the paper's numbers.
+
+Sections (each cached as DIR/sections/NAME.json, so a re-run resumes finished parts):
+training (Fig. 5), table1 (Table I), real (ETH/UCY scenes), fig7 (edge task),
+tables (Tables II-IV and Fig. 8), animations (Fig. 9-10 style GIFs). Then DIR/report.md,
+DIR/report.html and DIR/results.json.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lfg.errors import LfgError
+from lfg.experiments import paper
+from lfg.fileio import atomic_write
+
+SECTIONS = ("training", "table1", "real", "fig7", "tables", "animations")
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Sample sizes of a run (paper: the full sizes)."""
+
+    train_games: int = 15000
+    table1_games: int = 200
+    table1_stride: int = 5
+    fig7_tasks: int = 10
+    adversarial_games: int = 50
+    cooperative_games: int = 100
+    table2_players: tuple[int, ...] = (3, 4, 5, 6)
+    table3_goals: tuple[int, ...] = (1, 2, 3, 4)
+    table4_goals: tuple[int, ...] = (2, 3, 4, 5, 6)
+    real_window: float = 60.0
+    real_max_games: int | None = None
+
+
+QUICK = Sizes(
+    train_games=2000, table1_games=24, table1_stride=20, fig7_tasks=4, adversarial_games=8,
+    cooperative_games=16, table2_players=(3, 4), table3_goals=(1, 2), table4_goals=(2, 3),
+    real_max_games=3,
+)
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """What `lfg reproduce` runs.
+
+    Attributes:
+        out: output folder. quick: small sizes and the shipped models (make demo).
+        use_shipped_model: skip training, use the models inside the package.
+        recipe: training recipe when training ("cpu" or "paper", see docs/model.md).
+        backend: "local" or "ray"; ray_address: a cluster to join (None: local Ray).
+        horizon: the planner's k. seed: the base seed of every section.
+        eth_ucy: folder of ETH/UCY scenes (None: ../shared/data/eth-ucy if present).
+    """
+
+    out: Path
+    quick: bool = False
+    use_shipped_model: bool = False
+    recipe: str = "cpu"
+    backend: str = "local"
+    ray_address: str | None = None
+    horizon: int = 20
+    seed: int = 0
+    eth_ucy: Path | None = None
+
+    @property
+    def sizes(self) -> Sizes:
+        return QUICK if self.quick else Sizes()
+
+    @property
+    def shipped(self) -> bool:
+        return self.quick or self.use_shipped_model
+
+    def fingerprint(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("out")
+        d.pop("backend")  # results do not depend on where they ran
+        d.pop("ray_address")
+        d["eth_ucy"] = str(self.eth_ucy)
+        d["sizes"] = asdict(self.sizes)
+        return d
+
+
+def _fmt(x: float | None, nd: int = 2) -> str:
+    return "—" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.{nd}f}"
+
+
+class Run:
+    """Shared state of one reproduction: paths, models, backend, cached sections."""
+
+    def __init__(self, cfg: ReproduceConfig) -> None:
+        self.cfg = cfg
+        self.out = Path(cfg.out)
+        self.sections_dir = self.out / "sections"
+        self.sections_dir.mkdir(parents=True, exist_ok=True)
+        self._backend = None
+
+    @property
+    def backend(self):
+        if self._backend is None:
+            from lfg.experiments.backend import make_backend
+
+            self._backend = make_backend(self.cfg.backend, self.cfg.ray_address)
+        return self._backend
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+
+    def cached(self, name: str, fn) -> dict[str, Any]:
+        path = self.sections_dir / f"{name}.json"
+        fp = self.cfg.fingerprint()
+        if path.exists():
+            try:
+                saved = json.loads(path.read_text())
+                if saved.get("fingerprint") == fp:
+                    print(f"[{name}] cached ({path})")
+                    return saved["result"]
+            except json.JSONDecodeError:
+                pass
+        t0 = time.perf_counter()
+        print(f"[{name}] running ...", flush=True)
+        result = fn()
+        result["wall_s"] = round(time.perf_counter() - t0, 1)
+        atomic_write(path, lambda p: p.write_text(
+            json.dumps({"fingerprint": fp, "result": result}, default=float)))
+        print(f"[{name}] done in {result['wall_s']:.0f} s", flush=True)
+        return result
+
+    def model_path(self, name: str) -> str:
+        if self.cfg.shipped:
+            from lfg.models import shipped_model_path
+
+            return str(shipped_model_path(name))
+        return str(self.out / "models" / f"sim{name}.eqx")
+
+
+# ------------------------------------------------------------------------- sections
+
+
+def section_training(run: Run) -> dict[str, Any]:
+    """Fig. 5: validation accuracy against steps for the 2- and 3-player models."""
+    from lfg.model.checkpoint import load_model
+
+    out: dict[str, Any] = {"models": {}}
+    if not run.cfg.shipped:
+        from lfg.data.simulate import simulate_dataset
+        from lfg.model.recipes import recipe
+        from lfg.model.train import train
+
+        for name, players in (("2p", 2), ("3p", 3)):
+            ds = simulate_dataset(players, 2, run.cfg.sizes.train_games, run.cfg.seed,
+                                  progress=True)
+            path = Path(run.model_path(name))
+            path.parent.mkdir(parents=True, exist_ok=True)
+            train([ds], recipe(run.cfg.recipe), path, progress=True, resume=True)
+    for name in ("2p", "3p"):
+        m = load_model(run.model_path(name))
+        hist = m.info.get("history", [])
+        out["models"][name] = {
+            "path": run.model_path(name),
+            "val_acc": hist[-1]["val_acc"] if hist else None,
+            "steps": m.info.get("step"),
+            "train_wall_s": m.info.get("wall_s"),
+            "history": [{"step": h["step"], "val_acc": h["val_acc"]} for h in hist],
+        }
+    from lfg.experiments.figures import plot_fig5
+
+    plot_fig5(out["models"], run.out / "fig5.png")
+    return out
+
+
+def _test_sets(players: int, games: int, seed: int):
+    """Test games of `players` players: half with 1 goal, half with 2 (this mixture gives
+    the paper's random-accuracy column: e.g. (1/3 + 1/4) / 2 = 0.29 for 3 players)."""
+    from lfg.data.simulate import simulate_dataset
+
+    half = max(1, games // 2)
+    return [simulate_dataset(players, m, half, seed + 1000 * players + m) for m in (1, 2)]
+
+
+def _scorers(model_path: str | None) -> dict[str, Any]:
+    from lfg.graph.baselines import directional_correlation_scores, heading_scores
+
+    sc: dict[str, Any] = {}
+    if model_path is not None:
+        from lfg.model.checkpoint import load_model
+
+        sc["model"] = load_model(model_path).scores
+    sc["heading"] = heading_scores
+    sc["directional_correlation"] = directional_correlation_scores
+    return sc
+
+
+def section_table1(run: Run) -> dict[str, Any]:
+    """Table I: graph accuracy of the 2- and 3-player models on 3-5 simulated players."""
+    from lfg.experiments.evaluate import evaluate_graph
+
+    s = run.cfg.sizes
+    rows = []
+    tests = {n: _test_sets(n, s.table1_games, run.cfg.seed) for n in (3, 4, 5)}
+    for train_name, label, test_ns in (("2p", "2 players, simulated", (3, 4, 5)),
+                                       ("3p", "3 players, simulated", (4, 5))):
+        scorers = _scorers(run.model_path(train_name))
+        for n in test_ns:
+            parts = [evaluate_graph(ds, scorers, stride=s.table1_stride) for ds in tests[n]]
+            names = list(parts[0]["baselines"])
+            rows.append({
+                "train": label,
+                "test": f"{n} players, simulated",
+                "accuracy": float(np.mean([p["accuracy"] for p in parts])),
+                "random_accuracy": float(np.mean([p["random_accuracy"] for p in parts])),
+                "baselines": {k: float(np.mean([p["baselines"][k] for p in parts]))
+                              for k in names},
+                "paper": paper.TABLE_I.get((label, f"{n} players, simulated")),
+                "n_examples": int(sum(p["n_examples"] for p in parts)),
+            })
+    return {"rows": rows}
+
+
+def _eth_ucy_dir(run: Run) -> Path | None:
+    if run.cfg.eth_ucy is not None:
+        return Path(run.cfg.eth_ucy)
+    here = Path(__file__).resolve()
+    for up in here.parents:
+        cand = up.parent / "shared" / "data" / "eth-ucy"
+        if cand.is_dir():
+            return cand
+    env = os.environ.get("LFG_ETH_UCY")
+    return Path(env) if env else None
+
+
+def section_real(run: Run) -> dict[str, Any]:
+    """Group coherence and goal inference on real pedestrians (no paper numbers)."""
+    from lfg.data.eth_ucy import import_eth_ucy
+    from lfg.experiments.evaluate import evaluate_real
+
+    root = _eth_ucy_dir(run)
+    if root is None or not root.is_dir():
+        return {"skipped": "no ETH/UCY data found (pass --eth-ucy DIR)"}
+    scorers = _scorers(run.model_path("3p"))
+    scenes = {}
+    for scene in sorted(p for p in root.iterdir() if (p / "obsmat.txt").exists()):
+        goals = "destinations" if scene.name == "seq_eth" else "exits"
+        ds = import_eth_ucy(scene, window=run.cfg.sizes.real_window, goals=goals)
+        if run.cfg.sizes.real_max_games:
+            ds = ds.select(slice(0, run.cfg.sizes.real_max_games))
+        r = evaluate_real(ds, scorers, stride=5)
+        scenes[scene.name] = {"goals": goals, "group_coherence": r["group_coherence"],
+                              "goal_accuracy": {k: v for k, v in r["goal_accuracy"].items()
+                                                if k in ("model", "chance", "baselines")}}
+    return {"scenes": scenes}
+
+
+def section_fig7(run: Run) -> dict[str, Any]:
+    """Fig. 7: the robot becomes a human's leader (w_{i,r}) against a random robot."""
+    from lfg.experiments.edge import run_edge_task
+    from lfg.experiments.figures import plot_fig7
+    from lfg.model.checkpoint import load_model
+    from lfg.planning.registry import make_policy
+
+    model = load_model(run.model_path("3p"))
+    pols = {"LFG": make_policy("LFG_edge", "edge", model, horizon=run.cfg.horizon),
+            "random": make_policy("random", "edge")}
+    res = run_edge_task(model, pols, n_tasks=run.cfg.sizes.fig7_tasks, seed=run.cfg.seed)
+    plot_fig7(res, run.out / "fig7.png")
+    return {k: {"mean": v.mean, "per_task": v.w_ir.mean(axis=1).tolist()}
+            for k, v in res.items()}
+
+
+def _cells(s: Sizes) -> list[tuple[str, str, int, int, int]]:
+    cells = []
+    for n in s.table2_players:
+        cells.append(("II", "adversarial", n, 2, s.adversarial_games))
+    for m in s.table3_goals:
+        if m != 2 or 4 not in s.table2_players:
+            cells.append(("III", "adversarial", 4, m, s.adversarial_games))
+    for m in s.table4_goals:
+        cells.append(("IV", "cooperative", 4, m, s.cooperative_games))
+    return cells
+
+
+def section_tables(run: Run) -> dict[str, Any]:
+    """Tables II-IV: every policy on the same games of every cell; Fig. 8."""
+    from lfg.experiments.figures import plot_fig8
+    from lfg.experiments.stats import (
+        paired_difference,
+        paired_rate_difference,
+        summarize,
+        summarize_rate,
+    )
+    from lfg.experiments.tasks import run_policy_job
+
+    jobs, keys = [], []
+    for table, kind, n, m, games in _cells(run.cfg.sizes):
+        pols = paper.ADVERSARIAL_POLICIES if kind == "adversarial" else paper.COOPERATIVE_POLICIES
+        seed = run.cfg.seed + 100 * n + m
+        for pol in pols:
+            jobs.append((kind, n, m, games, seed, pol, run.model_path("3p"), run.cfg.horizon))
+            keys.append((table, kind, n, m, pol))
+    results = run.backend.map(run_policy_job, jobs, desc="tables")
+    cells: dict[str, Any] = {}
+    for (_table, kind, n, m, pol), r in zip(keys, results, strict=True):
+        c = cells.setdefault(f"{kind}:{n}:{m}", {"kind": kind, "n": n, "m": m, "raw": {}})
+        c["raw"][pol] = r
+    for c in cells.values():
+        raw = c["raw"]
+        if c["kind"] == "adversarial":
+            c["summary"] = {p: summarize(np.array(v["game_time"])) for p, v in raw.items()}
+            metric, diff = "game_time", paired_difference
+        else:
+            c["summary"] = {p: summarize_rate(np.array(v["success"])) for p, v in raw.items()}
+            metric, diff = "success", paired_rate_difference
+        c["paired"] = {
+            f"{a} - {b}": diff(np.array(raw[a][metric]), np.array(raw[b][metric]))
+            for a in raw if a.startswith("LFG") for b in raw if not b.startswith("LFG")
+        }
+    plot_fig8(cells, run.out / "fig8.png")
+    return {"cells": cells}
+
+
+def section_animations(run: Run) -> dict[str, Any]:
+    """Fig. 9 and Fig. 10 style GIFs: the LFG robot with the graph's edges as arrows."""
+    from lfg.experiments.figures import animate_task
+
+    files = {}
+    for kind, name, n, m in (("adversarial", "fig9_adversarial.gif", 4, 2),
+                             ("cooperative", "fig10_cooperative.gif", 4, 3)):
+        files[kind] = str(animate_task(run.model_path("3p"), kind, n, m, run.cfg.seed,
+                                       run.out / name, horizon=run.cfg.horizon))
+    return {"files": files}
+
+
+SECTION_FNS = {
+    "training": section_training,
+    "table1": section_table1,
+    "real": section_real,
+    "fig7": section_fig7,
+    "tables": section_tables,
+    "animations": section_animations,
+}
+
+
+def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = SECTIONS) -> dict[str, Any]:
+    """Run (or resume) the reproduction; write the report; return every number."""
+    unknown = set(only) - set(SECTIONS)
+    if unknown:
+        raise LfgError("sections", f"unknown {sorted(unknown)}; allowed {list(SECTIONS)}")
+    if cfg.recipe not in ("cpu", "paper", "paper-tbptt"):
+        raise LfgError("recipe", f"unknown recipe {cfg.recipe!r}; allowed cpu, paper, "
+                       "paper-tbptt")
+    run = Run(cfg)
+    t0 = time.perf_counter()
+    results: dict[str, Any] = {"config": cfg.fingerprint()}
+    try:
+        for name in SECTIONS:
+            if name in only:
+                results[name] = run.cached(name, lambda n=name: SECTION_FNS[n](run))
+    finally:
+        run.close()
+    results["wall_s"] = round(time.perf_counter() - t0, 1)
+    from lfg.experiments.write_report import build_report
+
+    build_report(results, cfg).write(run.out, results)
+    return results

@@ -1,0 +1,118 @@
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from lfg.errors import LfgError
+from lfg.experiments.tasks import CellSpec, initial_conditions
+from lfg.game.config import GameConfig
+from lfg.game.core import N_ACTIONS, step
+from lfg.humans.task import TaskHumans
+from lfg.model import streaming
+from lfg.model.network import ModelConfig, init_params
+from lfg.planning.lfg_policy import LFGPolicy, predict_positions
+from lfg.planning.objectives import FollowRobot, LeadToGoal, MakeFollow, RemoveEdge, score
+from lfg.planning.registry import make_policy
+from lfg.planning.task import TaskSpec
+
+
+def tiny_params(seed=0, downsample=2):
+    p = init_params(ModelConfig(hidden=8, downsample=downsample), jax.random.key(seed))
+    k1, k2, k3 = jax.random.split(jax.random.key(seed + 1), 3)
+    # Random heads: the fresh model's zero heads would score every candidate alike.
+    p = eqx.tree_at(lambda q: q.net.head_pp, p, jax.random.normal(k1, (8,)))
+    p = eqx.tree_at(lambda q: q.net.head_pe, p, jax.random.normal(k2, (8,)))
+    norm = p.norm
+    scale = jnp.full_like(norm.std_pp, 50.0)
+    return eqx.tree_at(lambda q: (q.norm.std_pp, q.norm.std_pe), p, (scale, scale))
+
+
+def test_objectives_on_hand_built_scores():
+    # 3 agents (robot = 2), 2 goals; rows sum to one, w[i, i] = 0.
+    w = jnp.array([
+        [0.0, 0.1, 0.6, 0.2, 0.1],
+        [0.3, 0.0, 0.1, 0.5, 0.1],
+        [0.2, 0.2, 0.0, 0.1, 0.5],
+    ])
+    c = GameConfig.for_task(3, 2)
+    task = TaskSpec("cooperative", jnp.asarray(1), jnp.asarray(-1))
+    assert float(FollowRobot()(w, jnp.asarray(0), task, c)) == pytest.approx(0.6)
+    assert float(FollowRobot()(w, jnp.asarray(1), task, c)) == pytest.approx(0.1)
+    # Eq. 5: w_{i*, r} + w_{r, g*}, g* = goal 1 = column 4.
+    assert float(LeadToGoal()(w, jnp.asarray(0), task, c)) == pytest.approx(0.6 + 0.5)
+    assert float(MakeFollow(1, 0)(w, None, task, c)) == pytest.approx(0.3)
+    assert float(RemoveEdge(1, 3)(w, None, task, c)) == pytest.approx(-0.5)
+    wb = jnp.stack([w, w[::-1]])
+    np.testing.assert_allclose(np.asarray(score(wb, jnp.array([0, 1]), 3)), [0.2, 0.5])
+
+
+def test_constant_velocity_prediction():
+    c = GameConfig.for_task(3, 1)
+    pos = jnp.array([[[100.0, 100.0], [200.0, 200.0], [300.0, 300.0]]])
+    vel = jnp.array([[[1.0, 0.0], [0.0, -1.0], [9.0, 9.0]]])
+    p = np.asarray(predict_positions(pos, vel, c, 4))  # (k, actions, G, A, 2)
+    assert p.shape == (4, N_ACTIONS, 1, 3, 2)
+    np.testing.assert_allclose(p[3, :, 0, 0], [[104, 100]] * N_ACTIONS)
+    np.testing.assert_allclose(p[1, 2, 0, 1], [200, 198])
+    # The robot repeats each action at 5 units a step, whatever its velocity was.
+    np.testing.assert_allclose(p[3, :, 0, 2], [[300, 300], [300, 320], [300, 280],
+                                               [280, 300], [320, 300]])
+
+
+def test_planner_picks_the_action_a_brute_force_loop_picks():
+    params = tiny_params()
+    cell = CellSpec("adversarial", 3, 2, 4, seed=3)
+    c = cell.config()
+    state, task, _ = initial_conditions(cell)
+    pol = LFGPolicy(params=params, objective=FollowRobot(), target="closest", horizon=4,
+                    replan_every=1, flat=0.0)
+    rs = pol.init(jax.random.key(0), state, c, task)
+    humans = TaskHumans()
+    hs = humans.init(jax.random.key(1), state, c)
+    for t in range(6):  # move the game on so that velocities and LSTM states are non-trivial
+        a, hs = humans.act(jax.random.key(t), hs, state, c)
+        ra, rs = pol.act(None, rs, state, c)
+        state = step(state, jnp.concatenate([a, ra[None]]), c)
+    before = rs
+    action, after = pol.act(None, rs, state, c)
+    # Brute force: for each action, step the stream by hand and read w_{i, r}.
+    pos = jnp.moveaxis(state.agent_pos, -1, 0)
+    vel = 0.8 * before.vel + 0.2 * jnp.moveaxis(state.agent_vel, -1, 0)
+    alive = jnp.moveaxis(state.goal_alive, -1, 0)
+    present = jnp.ones(pos.shape[:2], bool)
+    s0, _ = streaming.step(params, before.stream, pos, present, alive)
+    d = np.linalg.norm(np.asarray(pos[:, :2] - pos[:, 2:3]), axis=-1)
+    target = d.argmin(axis=1)
+    future = predict_positions(pos, vel, c, 4)
+    values = np.zeros((N_ACTIONS, 4))
+    for a in range(N_ACTIONS):
+        s = s0
+        for h in range(4):
+            s, w = streaming.step(params, s, future[h, a], present, alive)
+        values[a] = np.asarray(w)[np.arange(4), target, 2]
+    np.testing.assert_array_equal(np.asarray(action), values.argmax(axis=0))
+    assert np.ptp(values, axis=0).max() > 0  # the choice was not a tie
+
+
+def test_planner_runs_jitted_in_a_game_and_errors_are_clear():
+    params = tiny_params(downsample=5)
+    with pytest.raises(LfgError, match="allowed"):
+        LFGPolicy(params=params, objective=FollowRobot(), target="nearest")
+    with pytest.raises(LfgError, match="k"):
+        LFGPolicy(params=params, objective=FollowRobot(), horizon=0)
+    with pytest.raises(LfgError, match="unknown policy"):
+        make_policy("to_the_moon", "adversarial")
+    with pytest.raises(LfgError, match="needs a leadership model"):
+        make_policy("LFG_closest_pursuer", "adversarial")
+    from lfg.game.rollout import play
+
+    c = GameConfig.for_task(3, 2, max_steps=30)
+    cell = CellSpec("cooperative", 3, 2, 3, seed=0)
+    state, task, key = initial_conditions(cell)
+    pol = make_policy("LFG_influential_pursuer", "cooperative", params, horizon=5)
+    tr = play(key, state, c, TaskHumans(), pol, task=task)
+    acts = np.asarray(tr.action)[:, 2]
+    assert ((acts >= -1) & (acts < 5)).all() and int(tr.final.t.max()) <= 30
+    with pytest.raises(LfgError, match="robot"):
+        pol.init(None, state, GameConfig(n_humans=2, n_goals=2), task)
