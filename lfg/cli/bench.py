@@ -19,7 +19,7 @@ def _ints(s: str) -> tuple[int, ...]:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="benchmarks: sim")
+    p = sub.add_parser("bench", help="benchmarks: sim, graph, train, infer, plan, serve")
     which = p.add_subparsers(dest="which", required=True, metavar="WHAT")
     s = which.add_parser("sim", help="simulator agent-steps/s (and mpe2 / JaxMARL if installed)")
     s.add_argument("--batch-sizes", type=_ints, default=(1, 64, 1024, 8192))
@@ -29,6 +29,18 @@ def add_parser(sub) -> None:
     s.add_argument("--no-others", action="store_true", help="skip mpe2 and JaxMARL")
     s.add_argument("--json", action="store_true", help="print JSON instead of a table")
     s.set_defaults(func=run_sim)
+    g = which.add_parser("graph", help="leader-follower graphs/s: greedy, exact, marginals")
+    g.add_argument("--batch", type=int, default=100, help="games per batch (default 100)")
+    g.add_argument("--agents", type=int, default=6)
+    g.add_argument("--goals", type=int, default=4)
+    g.add_argument("--repeats", type=int, default=5)
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(func=run_graph)
+    sv = which.add_parser("serve", help="tick-rate jitter of many bot games on loopback")
+    sv.add_argument("--games", type=int, default=50)
+    sv.add_argument("--seconds", type=float, default=10.0)
+    sv.add_argument("--tick-rate", type=float, default=15.0)
+    sv.set_defaults(func=run_serve)
 
 
 def print_rows(rows: list[dict], as_json: bool) -> None:
@@ -56,4 +68,30 @@ def run_sim(args: argparse.Namespace) -> int:
         n_steps=args.steps,
     )
     print_rows(rows, args.json)
+    return 0
+
+
+def run_graph(args: argparse.Namespace) -> int:
+    from lfg.graph.bench import bench_graph
+
+    r = bench_graph(
+        batch=args.batch, n_agents=args.agents, n_goals=args.goals, repeats=args.repeats
+    )
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    print(
+        f"graphs of {r['n_agents']} agents and {r['n_goals']} goals, batch {r['batch']} "
+        f"({r['backend']}):"
+    )
+    for k in ("greedy", "exact", "marginals"):
+        print(f"  {k:<10} {r[k + '_graphs_per_s']:>12,.0f} graphs/s")
+    return 0
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    from lfg.bench.serve import bench_serve
+
+    r = bench_serve(games=args.games, seconds=args.seconds, tick_rate=args.tick_rate)
+    print(json.dumps(r, indent=2, default=float))
     return 0

@@ -9,7 +9,18 @@ from collections.abc import Sequence
 from lfg.errors import LfgError
 
 # Subcommand modules; each has `add_parser(subparsers)` setting `func`.
-COMMANDS = ("simulate", "render", "bench", "demo", "importers")
+COMMANDS = (
+    "simulate",
+    "render",
+    "train",
+    "evaluate",
+    "reproduce",
+    "bench",
+    "demo",
+    "importers",
+    "serve",
+    "export",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

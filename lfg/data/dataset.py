@@ -68,8 +68,15 @@ class Dataset:
         return np.arange(self.n_steps)[None, :] < self.length[:, None]
 
     def select(self, games: np.ndarray | slice | list[int]) -> Dataset:
-        """The sub-dataset of the given game indices (for splits)."""
+        """The sub-dataset of the given game indices (for splits).
+
+        Metadata lists with one entry per game (e.g. `groups`, `ped_ids`) are selected too.
+        """
         idx = np.arange(self.n_games)[games]
+        meta = {
+            k: [v[i] for i in idx] if isinstance(v, list) and len(v) == self.n_games else v
+            for k, v in self.meta.items()
+        }
         return Dataset(
             agent_pos=self.agent_pos[idx],
             agent_present=self.agent_present[idx],
@@ -80,7 +87,7 @@ class Dataset:
             length=self.length[idx],
             game_id=self.game_id[idx],
             is_robot=self.is_robot,
-            meta=self.meta,
+            meta=meta,
         )
 
     def validate(self) -> None:

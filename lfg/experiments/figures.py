@@ -84,7 +84,7 @@ def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
 
 
 def animate_task(model_path: str, kind: str, n: int, m: int, seed: int, path: Path,
-                 horizon: int = 20) -> Path:
+                 horizon: int = 20, max_steps: int = 1000) -> Path:
     """One game of the LFG_influential_pursuer robot, drawn with the graph's edges."""
     from lfg.data.simulate import trajectory_to_dataset
     from lfg.experiments.tasks import CellSpec, run_cell
@@ -94,7 +94,7 @@ def animate_task(model_path: str, kind: str, n: int, m: int, seed: int, path: Pa
     from lfg.render import render_game
 
     model = load_model(model_path)
-    cell = CellSpec(kind, n, m, 1, seed)
+    cell = CellSpec(kind, n, m, 1, seed, max_steps)
     pol = make_policy("LFG_influential_pursuer", kind, model, horizon=horizon)
     out = run_cell(cell, {"lfg": pol}, keep_trajectories=True)["lfg"]
     tr = out.trajectory

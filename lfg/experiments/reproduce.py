@@ -39,12 +39,14 @@ class Sizes:
     table4_goals: tuple[int, ...] = (2, 3, 4, 5, 6)
     real_window: float = 60.0
     real_max_games: int | None = None
+    real_scenes: tuple[str, ...] | None = None
+    max_steps: int = 1000
 
 
 QUICK = Sizes(
-    train_games=2000, table1_games=24, table1_stride=20, fig7_tasks=4, adversarial_games=8,
+    train_games=2000, table1_games=16, table1_stride=25, fig7_tasks=4, adversarial_games=8,
     cooperative_games=16, table2_players=(3, 4), table3_goals=(1, 2), table4_goals=(2, 3),
-    real_max_games=3,
+    real_max_games=1,
 )
 
 
@@ -70,9 +72,12 @@ class ReproduceConfig:
     horizon: int = 20
     seed: int = 0
     eth_ucy: Path | None = None
+    sizes_override: Sizes | None = None
 
     @property
     def sizes(self) -> Sizes:
+        if self.sizes_override is not None:
+            return self.sizes_override
         return QUICK if self.quick else Sizes()
 
     @property
@@ -84,6 +89,7 @@ class ReproduceConfig:
         d.pop("out")
         d.pop("backend")  # results do not depend on where they ran
         d.pop("ray_address")
+        d.pop("sizes_override")
         d["eth_ucy"] = str(self.eth_ucy)
         d["sizes"] = asdict(self.sizes)
         return d
@@ -117,7 +123,7 @@ class Run:
 
     def cached(self, name: str, fn) -> dict[str, Any]:
         path = self.sections_dir / f"{name}.json"
-        fp = self.cfg.fingerprint()
+        fp = json.loads(json.dumps(self.cfg.fingerprint()))  # tuples -> lists, as saved
         if path.exists():
             try:
                 saved = json.loads(path.read_text())
@@ -248,7 +254,10 @@ def section_real(run: Run) -> dict[str, Any]:
         return {"skipped": "no ETH/UCY data found (pass --eth-ucy DIR)"}
     scorers = _scorers(run.model_path("3p"))
     scenes = {}
+    wanted = run.cfg.sizes.real_scenes
     for scene in sorted(p for p in root.iterdir() if (p / "obsmat.txt").exists()):
+        if wanted is not None and scene.name not in wanted:
+            continue
         goals = "destinations" if scene.name == "seq_eth" else "exits"
         ds = import_eth_ucy(scene, window=run.cfg.sizes.real_window, goals=goals)
         if run.cfg.sizes.real_max_games:
@@ -270,7 +279,8 @@ def section_fig7(run: Run) -> dict[str, Any]:
     model = load_model(run.model_path("3p"))
     pols = {"LFG": make_policy("LFG_edge", "edge", model, horizon=run.cfg.horizon),
             "random": make_policy("random", "edge")}
-    res = run_edge_task(model, pols, n_tasks=run.cfg.sizes.fig7_tasks, seed=run.cfg.seed)
+    res = run_edge_task(model, pols, n_tasks=run.cfg.sizes.fig7_tasks, seed=run.cfg.seed,
+                        steps=run.cfg.sizes.max_steps)
     plot_fig7(res, run.out / "fig7.png")
     return {k: {"mean": v.mean, "per_task": v.w_ir.mean(axis=1).tolist()}
             for k, v in res.items()}
@@ -304,7 +314,8 @@ def section_tables(run: Run) -> dict[str, Any]:
         pols = paper.ADVERSARIAL_POLICIES if kind == "adversarial" else paper.COOPERATIVE_POLICIES
         seed = run.cfg.seed + 100 * n + m
         for pol in pols:
-            jobs.append((kind, n, m, games, seed, pol, run.model_path("3p"), run.cfg.horizon))
+            jobs.append((kind, n, m, games, seed, pol, run.model_path("3p"), run.cfg.horizon,
+                         run.cfg.sizes.max_steps))
             keys.append((table, kind, n, m, pol))
     results = run.backend.map(run_policy_job, jobs, desc="tables")
     cells: dict[str, Any] = {}
@@ -335,7 +346,8 @@ def section_animations(run: Run) -> dict[str, Any]:
     for kind, name, n, m in (("adversarial", "fig9_adversarial.gif", 4, 2),
                              ("cooperative", "fig10_cooperative.gif", 4, 3)):
         files[kind] = str(animate_task(run.model_path("3p"), kind, n, m, run.cfg.seed,
-                                       run.out / name, horizon=run.cfg.horizon))
+                                       run.out / name, horizon=run.cfg.horizon,
+                                       max_steps=run.cfg.sizes.max_steps))
     return {"files": files}
 
 

@@ -27,9 +27,10 @@ class CellSpec:
     n_goals: int
     n_games: int
     seed: int
+    max_steps: int = 1000
 
     def config(self) -> GameConfig:
-        return GameConfig.for_task(self.n_players, self.n_goals)
+        return GameConfig.for_task(self.n_players, self.n_goals, max_steps=self.max_steps)
 
 
 def initial_conditions(cell: CellSpec) -> tuple[Any, TaskSpec, jax.Array]:
@@ -108,6 +109,7 @@ def run_policy_job(
     policy: str,
     model_path: str | None,
     horizon: int = 20,
+    max_steps: int = 1000,
 ) -> dict[str, list]:
     """One policy in one cell, by names only (so it can run as a Ray task).
 
@@ -117,7 +119,7 @@ def run_policy_job(
 
     model = _load(model_path) if policy in MODEL_POLICIES else None
     pol = make_policy(policy, kind, model, **({"horizon": horizon} if model else {}))
-    cell = CellSpec(kind, n_players, n_goals, n_games, seed)
+    cell = CellSpec(kind, n_players, n_goals, n_games, seed, max_steps)
     o = run_cell(cell, {policy: pol})[policy]
     return {
         "game_time": o.game_time.tolist(),

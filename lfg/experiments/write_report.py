@@ -116,27 +116,23 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
                                     else f"{v:.2f}"))
             rows.append([pol] + [_cell_text(c, pol) for c in cs] + paper_cells)
         rep.table(header, rows)
-        rep.text("Verdict: " + _verdict(cs, kind))
+        rep.text("Verdict: " + _verdict(cs, kind, axis))
     rep.image("fig8.png", "Fig. 8: adversarial game time against the number of players")
 
 
-def _verdict(cs: list[dict[str, Any]], kind: str) -> str:
+def _verdict(cs: list[dict[str, Any]], kind: str, axis: str) -> str:
     lines = []
     total = sig = 0
     for c in cs:
         for d in c["paired"].values():
             total += 1
-            better = d["mean"] > 0
-            sig += better and d["significant"]
-        best = max(c["summary"], key=lambda p: (c["summary"][p].get("mean")
-                                                 if kind == "adversarial"
-                                                 else c["summary"][p]["rate"]))
-        lines.append(f"{'n' if kind == 'adversarial' and c['m'] == 2 else 'm'}="
-                     f"{c['n'] if kind == 'adversarial' and c['m'] == 2 else c['m']}: "
-                     f"best {best}")
+            sig += d["mean"] > 0 and d["significant"]
+        key = "mean" if kind == "adversarial" else "rate"
+        best = max(c["summary"], key=lambda p: c["summary"][p][key])
+        lines.append(f"{axis}={c[axis]}: best {best}")
     metric = "longer games" if kind == "adversarial" else "higher success"
-    return (f"LFG policy beats a baseline ({metric}, paired on the same games, p < 0.05) in "
-            f"{sig} of {total} LFG-vs-baseline comparisons. " + "; ".join(lines) + ".")
+    return (f"an LFG policy beats a baseline ({metric}, paired on the same games, p < 0.05) "
+            f"in {sig} of {total} LFG-vs-baseline comparisons; " + "; ".join(lines) + ".")
 
 
 def build_report(results: dict[str, Any], cfg: Any) -> Report:

@@ -1,0 +1,1 @@
+"""The browser game server: studies with people, mixed teams, recording, replay."""

@@ -1,0 +1,95 @@
+"""`lfg evaluate graph|real`: leader-follower graph accuracy (Table I) and real scenes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("evaluate", help="evaluate the leader-follower graph")
+    which = p.add_subparsers(dest="which", required=True, metavar="WHAT")
+    g = which.add_parser("graph", help="accuracy of G* against ground-truth leaders")
+    g.add_argument(
+        "dataset",
+        nargs="?",
+        default=None,
+        help="a .parquet dataset with leaders (default: simulate games)",
+    )
+    g.add_argument("--model", default=None, help="model file, or shipped 2p / 3p (default 3p)")
+    g.add_argument("--players", type=int, default=3, help="players when simulating")
+    g.add_argument("--goals", type=int, default=2, help="goals when simulating")
+    g.add_argument("--games", type=int, default=200, help="games when simulating")
+    g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--method", default="greedy", help="greedy or exact")
+    g.add_argument("--stride", type=int, default=5, help="evaluate every k-th timestep")
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(func=run_graph)
+    r = which.add_parser("real", help="group coherence and goal inference on real people")
+    r.add_argument("dataset", help="a .parquet dataset from `lfg import eth-ucy`")
+    r.add_argument("--model", default=None, help="model file, or shipped 2p / 3p (default 3p)")
+    r.add_argument("--method", default="greedy", help="greedy or exact")
+    r.add_argument("--stride", type=int, default=5)
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=run_real)
+
+
+def _scorers(model_spec: str | None) -> dict:
+    from lfg.graph.baselines import directional_correlation_scores, heading_scores
+    from lfg.model.checkpoint import load_model
+    from lfg.models import resolve_model_path
+
+    model = load_model(resolve_model_path(model_spec))
+    return {
+        "model": model.scores,
+        "heading": heading_scores,
+        "directional_correlation": directional_correlation_scores,
+    }
+
+
+def _num(v) -> str:
+    return "—" if v is None else f"{v:.3f}"
+
+
+def run_graph(args: argparse.Namespace) -> int:
+    from lfg.experiments.evaluate import evaluate_graph
+
+    scorers = _scorers(args.model)
+    if args.dataset:
+        from lfg.data.parquet import read_dataset
+
+        ds = read_dataset(args.dataset)
+    else:
+        from lfg.data.simulate import simulate_dataset
+
+        ds = simulate_dataset(args.players, args.goals, args.games, args.seed)
+    res = evaluate_graph(ds, scorers, method=args.method, stride=args.stride)
+    if args.json:
+        print(json.dumps(res, indent=1, default=float))
+        return 0
+    print(
+        f"G* accuracy ({args.method}, {res['n_examples']} agent-timesteps, mean over "
+        f"{res['n_configurations']} leader configurations):"
+    )
+    print(f"  {'model':<24} {_num(res['accuracy'])}")
+    print(f"  {'random':<24} {_num(res['random_accuracy'])}")
+    for k, v in res["baselines"].items():
+        print(f"  {k:<24} {_num(v)}")
+    return 0
+
+
+def run_real(args: argparse.Namespace) -> int:
+    from lfg.data.parquet import read_dataset
+    from lfg.experiments.evaluate import evaluate_real
+
+    res = evaluate_real(
+        read_dataset(args.dataset), _scorers(args.model), method=args.method, stride=args.stride
+    )
+    if args.json:
+        print(json.dumps(res, indent=1, default=float))
+        return 0
+    for key in ("group_coherence", "goal_accuracy"):
+        r = res[key]
+        base = ", ".join(f"{k} {_num(v)}" for k, v in r["baselines"].items())
+        print(f"{key}: model {_num(r['model'])}, chance {_num(r['chance'])}; {base}")
+    return 0

@@ -1,0 +1,175 @@
+// Admin page: studies, games, completion, export. Everything from the server is shown
+// with textContent (never parsed as HTML): names and ids are user-supplied.
+"use strict";
+
+(() => {
+  const $ = (id) => document.getElementById(id);
+  $("token").value = sessionStorage.getItem("lfg-admin-token") || "";
+
+  function banner(text, kind) {
+    $("banner").className = "banner " + (text ? kind || "error" : "hidden");
+    $("banner").textContent = text || "";
+  }
+
+  function headers(extra) {
+    const token = $("token").value.trim();
+    sessionStorage.setItem("lfg-admin-token", token);
+    return Object.assign({ authorization: "Bearer " + token }, extra || {});
+  }
+
+  async function check(r) {
+    if (r.ok) return r;
+    let detail = r.statusText;
+    try {
+      const j = await r.json();
+      detail = typeof j.detail === "string" ? j.detail : JSON.stringify(j.detail);
+    } catch (_) {}
+    throw new Error(`${r.status}: ${detail}`);
+  }
+
+  async function get(path) {
+    return (await check(await fetch(path, { headers: headers() }))).json();
+  }
+
+  function fill(tbody, rows) {
+    tbody.replaceChildren();
+    for (const cells of rows) {
+      const tr = document.createElement("tr");
+      for (const c of cells) {
+        const td = document.createElement("td");
+        if (c instanceof Node) td.appendChild(c);
+        else td.textContent = c === null || c === undefined ? "" : String(c);
+        tr.appendChild(td);
+      }
+      tbody.appendChild(tr);
+    }
+  }
+
+  const counts = (o) =>
+    Object.entries(o || {})
+      .map(([k, v]) => `${v} ${k}`)
+      .join(", ") || "0";
+
+  async function refresh() {
+    try {
+      const [studies, games, people, stats] = await Promise.all([
+        get("/api/admin/studies"),
+        get("/api/admin/games"),
+        get("/api/admin/participants"),
+        get("/api/admin/stats"),
+      ]);
+      fill(
+        $("studies"),
+        studies.map((s) => {
+          const t = s.team;
+          const a = document.createElement("a");
+          a.href = "/?study=" + encodeURIComponent(s.id);
+          a.textContent = a.href;
+          const team =
+            `${t.people} people` +
+            (t.sim_humans ? ` + ${t.sim_humans} ${t.sim_model}` : "") +
+            (t.robot ? ` + robot (${t.robot}, ${t.robot_task} task)` : "") +
+            `, ${t.n_goals} goals, ${t.max_steps} steps`;
+          return [s.id, s.name, team, counts(s.games), counts(s.participants), a];
+        }),
+      );
+      const sel = $("export-study");
+      const keep = sel.value;
+      sel.replaceChildren();
+      const all = document.createElement("option");
+      all.value = "";
+      all.textContent = "all";
+      sel.appendChild(all);
+      for (const s of studies) {
+        const o = document.createElement("option");
+        o.value = s.id;
+        o.textContent = s.id;
+        sel.appendChild(o);
+      }
+      sel.value = keep;
+      fill(
+        $("games"),
+        games.map((g) => [
+          g.id,
+          g.study_id,
+          g.status,
+          g.end_reason,
+          g.kinds.join(", "),
+          JSON.stringify(g.leader),
+          g.ticks,
+        ]),
+      );
+      fill(
+        $("participants"),
+        people.map((p) => [
+          p.id,
+          p.study_id,
+          p.external_id,
+          p.status,
+          p.game_id,
+          p.slot,
+          p.completion_code,
+        ]),
+      );
+      $("stats").textContent =
+        `${stats.live_games} live games, ${stats.waiting} waiting, ${stats.ticks} ticks, ` +
+        `p99 tick lateness ${stats.late_ms_p99.toFixed(1)} ms, ${stats.missed_ticks} missed` +
+        (stats.storage_ok ? "" : " — STORAGE PROBLEM");
+      document.body.dataset.state = "loaded";
+      banner("");
+    } catch (e) {
+      banner(`Could not load (${e.message}). Check the admin token.`);
+    }
+  }
+
+  $("refresh").addEventListener("click", refresh);
+  $("new-study").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const f = new FormData(ev.target);
+    const body = {
+      name: f.get("name"),
+      people: Number(f.get("people")),
+      sim_humans: Number(f.get("sim_humans")),
+      sim_model: f.get("sim_model"),
+      n_goals: Number(f.get("n_goals")),
+      max_steps: Number(f.get("max_steps")),
+    };
+    const robot = String(f.get("robot") || "").trim();
+    if (robot && robot !== "none") {
+      body.robot = robot;
+      body.robot_task = f.get("robot_task");
+    }
+    try {
+      const r = await check(
+        await fetch("/api/admin/studies", {
+          method: "POST",
+          headers: headers({ "content-type": "application/json" }),
+          body: JSON.stringify(body),
+        }),
+      );
+      const j = await r.json();
+      banner(`Created study ${j.id}: participants join at ${location.origin}${j.join_path}`, "warn");
+      await refresh();
+    } catch (e) {
+      banner(`Could not create the study (${e.message}).`);
+    }
+  });
+  $("export").addEventListener("click", async () => {
+    const q = new URLSearchParams();
+    if ($("export-study").value) q.set("study", $("export-study").value);
+    if ($("complete-only").checked) q.set("complete_only", "true");
+    try {
+      const r = await check(await fetch("/api/admin/export?" + q.toString(), { headers: headers() }));
+      const blob = await r.blob();
+      const a = $("download");
+      a.href = URL.createObjectURL(blob);
+      a.download = `lfg-${$("export-study").value || "all"}.parquet`;
+      a.hidden = false;
+      a.textContent = `download (${(blob.size / 1024).toFixed(1)} KiB)`;
+      a.click();
+    } catch (e) {
+      banner(`Export failed (${e.message}).`);
+    }
+  });
+  if ($("token").value) refresh();
+})();

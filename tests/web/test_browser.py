@@ -1,0 +1,73 @@
+"""End to end in a real browser: two pages join, get paired, press arrows, finish a game."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lfg.web.db import Database
+from lfg.web.settings import TeamConfig
+
+from .conftest import fast_settings, running_server
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = [
+    "--disable-dev-shm-usage",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+pytestmark = pytest.mark.skipif(
+    not CHROMIUM.exists(), reason="Debian's chromium is not installed (.ci/run installs it)"
+)
+
+
+def test_two_browsers_play_a_game(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    steps = 60
+    s = fast_settings(tmp_path, team=TeamConfig(people=2, max_steps=steps), countdown_s=0.5)
+    with running_server(s) as base, sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        try:
+            pages = [browser.new_context().new_page() for _ in range(2)]
+            for page in pages:
+                page.goto(base + "/")
+            for page in pages:
+                page.wait_for_selector("body[data-phase=playing]", timeout=30_000)
+            pages[0].keyboard.down("ArrowRight")
+            pages[1].keyboard.down("ArrowUp")
+            for page in pages:
+                page.wait_for_selector("body[data-phase=ended]", timeout=30_000)
+            codes = [page.text_content("#code") for page in pages]
+            slots = [int(page.get_attribute("body", "data-you")) for page in pages]
+            title = pages[0].text_content("#ov-title")
+            pages[0].screenshot(path=str(tmp_path / "end.png"))
+        finally:
+            browser.close()
+    assert all(c and len(c) == 10 for c in codes) and codes[0] != codes[1]
+    assert "thank you" in title.lower()
+    assert sorted(slots) == [0, 1]
+
+    db = Database(s.db_url, create=False)
+    (game,) = db.games()
+    ticks = db.ticks(game["id"])
+    db.close()
+    assert game["status"] == "complete" and len(ticks) == steps
+    right, up = slots
+    # From the tick each key arrived at, the log holds that key and its action, and the
+    # agent moved one unit that way every tick.
+    for slot, bit, action, axis, sign in ((right, 8, 4, 0, 1), (up, 1, 1, 1, 1)):
+        pressed = [r for r in ticks if r["keys"][slot][1] >= 1]
+        assert len(pressed) >= steps // 3, f"slot {slot}: key seen in {len(pressed)} ticks"
+        first = pressed[0]["t"]
+        held = ticks[first:]
+        assert all(r["keys"][slot][0] == bit and r["actions"][slot] == action for r in held)
+        pos = np.array([game["agent_pos0"]] + [r["pos"] for r in ticks])[:, slot, axis]
+        moved = np.diff(pos)[first:]
+        assert np.allclose(moved[(pos[first + 1 :] < 500)], sign)
+        assert all(r["actions"][slot] == 0 for r in ticks[:first])
