@@ -1,0 +1,121 @@
+"""Streaming inference: carry every (follower, candidate) LSTM state forward online.
+
+The streaming state is an immutable pytree. `observe` consumes one model observation
+(one down-sampled timestep) for a batch of games and costs O(games x pairs). `step`
+consumes raw game steps: it calls `observe` on raw steps 0, k, 2k, ... (k = the model's
+down-sampling factor) and otherwise returns the last scores unchanged, so feeding every
+raw step of a game gives, at raw step t, exactly the whole-sequence score of the last
+observation at or before t (`LeadershipModel.scores`).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from lfg.model.network import (
+    LSTMState,
+    ModelParams,
+    candidate_mask,
+    masked_softmax,
+    step_logits,
+    zero_lstm_state,
+)
+from lfg.model.preprocess import build_pairs, full_scores
+
+
+class StreamState(eqx.Module):
+    """Online state of G games with A agents and M goals.
+
+    Attributes:
+        lstm: per-pair LSTM states, (G, A, A - 1, H) for P-P and (G, A, M, H) for P-E.
+        prev_pos: (G, A, 2) agent positions at the last observation (0 where absent).
+        prev_present: (G, A) bool, agent present at the last observation (False at start).
+        goal_pos: (G, M, 2) stationary goal positions.
+        w: (G, A, A + M) the latest leadership scores (zeros before the first observation).
+        t: () int32 raw steps consumed by `step` (all games advance together).
+    """
+
+    lstm: LSTMState
+    prev_pos: Array
+    prev_present: Array
+    goal_pos: Array
+    w: Array
+    t: Array
+
+
+def init_stream(params: ModelParams, goal_pos: Array, n_agents: int) -> StreamState:
+    """A fresh state for games with these goals and `n_agents` agents."""
+    goal_pos = jnp.asarray(goal_pos, jnp.float32)
+    n_g, n_m = goal_pos.shape[:2]
+    hd = params.config.hidden
+    return StreamState(
+        lstm=zero_lstm_state((n_g, n_agents), n_agents - 1, n_m, hd),
+        prev_pos=jnp.zeros((n_g, n_agents, 2), jnp.float32),
+        prev_present=jnp.zeros((n_g, n_agents), bool),
+        goal_pos=goal_pos,
+        w=jnp.zeros((n_g, n_agents, n_agents + n_m), jnp.float32),
+        t=jnp.asarray(0, jnp.int32),
+    )
+
+
+def _observe(
+    params: ModelParams,
+    state: StreamState,
+    agent_pos: Array,
+    agent_present: Array,
+    goal_alive: Array,
+) -> StreamState:
+    cfg = params.config
+    n_g, n_a = agent_pos.shape[:2]
+    pos = jnp.where(agent_present[..., None], agent_pos, 0.0).astype(jnp.float32)
+    prev = jnp.where(state.prev_present[..., None], state.prev_pos, pos)
+    followers = jnp.broadcast_to(jnp.arange(n_a), (n_g, n_a))
+    pairs = build_pairs(
+        cfg.features,
+        cfg.downsample,
+        pos,
+        prev,
+        agent_present,
+        state.goal_pos,
+        goal_alive,
+        followers,
+    )
+    lstm, logits = step_logits(params, state.lstm, pairs)
+    w = full_scores(masked_softmax(logits, candidate_mask(pairs)), n_a, state.goal_pos.shape[1])
+    return StreamState(lstm, pos, agent_present, state.goal_pos, w, state.t)
+
+
+@eqx.filter_jit
+def observe(
+    params: ModelParams,
+    state: StreamState,
+    agent_pos: Array,
+    agent_present: Array,
+    goal_alive: Array,
+) -> tuple[StreamState, Array]:
+    """Consume one model observation of every game; returns (new state, scores)."""
+    new = _observe(params, state, agent_pos, agent_present, goal_alive)
+    return new, new.w
+
+
+@eqx.filter_jit
+def step(
+    params: ModelParams,
+    state: StreamState,
+    agent_pos: Array,
+    agent_present: Array,
+    goal_alive: Array,
+) -> tuple[StreamState, Array]:
+    """Consume one raw game step; the LSTMs advance on every `downsample`-th call."""
+    due = state.t % params.config.downsample == 0
+    new = jax.lax.cond(
+        due,
+        lambda s: _observe(params, s, agent_pos, agent_present, goal_alive),
+        lambda s: s,
+        state,
+    )
+    new = eqx.tree_at(lambda s: s.t, new, state.t + 1)
+    return new, new.w

@@ -1,0 +1,231 @@
+"""Training: learning, determinism, resume, fine-tuning, logs and bad input."""
+
+from __future__ import annotations
+
+import csv
+import importlib
+
+import jax
+import numpy as np
+import pytest
+from toy import toy_dataset
+
+from lfg.errors import LfgError
+from lfg.model.checkpoint import load_model
+from lfg.model.inference import evaluate
+from lfg.model.network import init_params
+from lfg.model.preprocess import downsample_dataset, fit_normaliser
+from lfg.model.train import TrainConfig, split_games, train
+
+# `lfg.model.train` the attribute is the function; the module holds the internals we patch.
+train_mod = importlib.import_module("lfg.model.train")
+
+TINY = dict(hidden=8, downsample=4, batch_size=8, length_buckets=1, val_every=30)
+
+
+def _leaves(model):
+    return [np.asarray(x) for x in jax.tree.leaves(model.params.net)]
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory, toy2):
+    cfg = TrainConfig(steps=60, lr=1e-2, **TINY)
+    out = tmp_path_factory.mktemp("run") / "m.eqx"
+    return cfg, train([toy2], cfg, out, progress=False)
+
+
+def test_tiny_model_overfits(learned, toy2):
+    cfg, res = learned
+    assert res.steps == 60 and len(res.history) == 2
+    # The loss falls clearly from the uniform start (log 3 = 1.1 with 3 candidates) ...
+    assert res.history[-1]["train_loss"] < 0.4 * np.log(3)
+    # ... and the model fits its training games.
+    tr_idx, _ = split_games(toy2.n_games, cfg.val_fraction, cfg.seed, 0)
+    fit = evaluate(res.model.params, downsample_dataset(toy2, cfg.downsample).select(tr_idx))
+    assert fit["acc"] > 0.75 and fit["loss"] < 0.5
+
+
+def test_outputs_written(learned):
+    cfg, res = learned
+    assert res.out_path.is_file() and res.png_path.is_file()
+    rows = list(csv.DictReader(res.csv_path.open()))
+    assert [int(r["step"]) for r in rows] == [30, 60]
+    assert {"val_acc", "val_acc_2a2g", "train_loss", "wall_s"} <= set(rows[0])
+    m = load_model(res.out_path)
+    assert m.info["step"] == 60 and m.info["run"]["train_config"] == cfg.to_dict()
+
+
+def test_determinism_and_resume(learned, toy2, tmp_path, monkeypatch):
+    cfg, res = learned
+    # Same seed -> same parameters; the interrupted-and-resumed run ends identical too.
+    real_draw = train_mod.draw_whole
+
+    def interrupt(splits, batch_size, seed, step):
+        if step == 40:
+            raise KeyboardInterrupt
+        return real_draw(splits, batch_size, seed, step)
+
+    out = tmp_path / "r.eqx"
+    monkeypatch.setattr(train_mod, "draw_whole", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        train([toy2], cfg, out, progress=False)
+    assert load_model(out).info["step"] == 40  # saved on interrupt, between validations
+    monkeypatch.setattr(train_mod, "draw_whole", real_draw)
+    resumed = train([toy2], cfg, out, progress=False)
+    assert resumed.steps == 60
+    for a, b in zip(_leaves(resumed.model), _leaves(res.model), strict=True):
+        np.testing.assert_array_equal(a, b)
+    # A finished run resumes as a no-op.
+    again = train([toy2], cfg, out, progress=False)
+    assert again.history == resumed.history
+
+
+def test_tbptt_learns_and_resumes_exactly(toy2, tmp_path, monkeypatch):
+    cfg = TrainConfig(steps=40, lr=1e-2, tbptt=3, **{**TINY, "val_every": 20})
+    full = train([toy2], cfg, tmp_path / "a.eqx", progress=False)
+    assert full.history[-1]["train_loss"] < 0.6 * np.log(3)
+    real_draw = train_mod.draw_tbptt
+
+    def interrupt(splits, lanes, chunk, seed, step):
+        if step == 25:
+            raise KeyboardInterrupt
+        return real_draw(splits, lanes, chunk, seed, step)
+
+    out = tmp_path / "b.eqx"
+    monkeypatch.setattr(train_mod, "draw_tbptt", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        train([toy2], cfg, out, progress=False)
+    monkeypatch.setattr(train_mod, "draw_tbptt", real_draw)
+    resumed = train([toy2], cfg, out, progress=False)
+    # The carried lane states were saved too: the resumed run is bit-identical.
+    for a, b in zip(_leaves(resumed.model), _leaves(full.model), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_resume_refuses_other_run(learned, toy2):
+    cfg, res = learned
+    other = TrainConfig(**{**cfg.to_dict(), "lr": 5e-3})
+    with pytest.raises(LfgError, match="different config"):
+        train([toy2], other, res.out_path, progress=False)
+
+
+def test_retrace_guard(learned, toy2):
+    """The run's compiled step allows its planned shapes only: a leaked shape fails loudly."""
+    cfg, res = learned
+    step = train_mod._cached_step(train_mod._step_key(cfg), ((2, 2, 10),))
+    opt_state = train_mod.make_optimizer(cfg).init(res.model.params.net)
+    s = downsample_dataset(toy2, cfg.downsample)
+    g = np.arange(cfg.batch_size)
+    batch = (
+        s.pos[g],
+        s.present[g],
+        s.goal_pos[g],
+        s.alive[g],
+        s.label[g],
+        np.zeros((8, 1), np.int32),
+    )
+    step(res.model.params.net, res.model.params.norm, opt_state, batch)  # planned: no retrace
+    short = tuple(x[:, :7] if x.ndim > 2 and i != 2 else x for i, x in enumerate(batch))
+    with pytest.raises(RuntimeError, match="traced"):
+        step(res.model.params.net, res.model.params.norm, opt_state, short)
+
+
+def test_different_seed_differs(toy2):
+    a = init_params(TrainConfig(**TINY).model_config, jax.random.PRNGKey(0))
+    b = init_params(TrainConfig(**TINY).model_config, jax.random.PRNGKey(0))
+    c = init_params(TrainConfig(**TINY).model_config, jax.random.PRNGKey(1))
+    la, lb, lc = (jax.tree.leaves(x.net) for x in (a, b, c))
+    assert all((np.asarray(x) == np.asarray(y)).all() for x, y in zip(la, lb, strict=True))
+    assert not all((np.asarray(x) == np.asarray(y)).all() for x, y in zip(la, lc, strict=True))
+
+
+def test_finetune_two_datasets(learned, toy2, toy3, tmp_path):
+    cfg, res = learned
+    ft_cfg = TrainConfig(**{**cfg.to_dict(), "steps": 10, "val_every": 10})
+    ft = train([toy2, toy3], ft_cfg, tmp_path / "ft.eqx", init_from=res.out_path, progress=False)
+    row = ft.history[-1]
+    assert {"val_acc_2a2g", "val_acc_3a2g"} <= set(row)
+    # Fine-tuning keeps the statistics the weights were trained with.
+    np.testing.assert_array_equal(ft.model.params.norm.mean_pp, res.model.params.norm.mean_pp)
+    bad = TrainConfig(**{**ft_cfg.to_dict(), "hidden": 4})
+    with pytest.raises(LfgError, match="init_from"):
+        train([toy2], bad, tmp_path / "ft2.eqx", init_from=res.out_path, progress=False)
+
+
+def test_statistics_from_training_games_only(toy2):
+    cfg = TrainConfig(**TINY)
+    tr_idx, val_idx = split_games(toy2.n_games, cfg.val_fraction, cfg.seed, 0)
+    assert len(set(tr_idx) & set(val_idx)) == 0 and len(tr_idx) + len(val_idx) == toy2.n_games
+
+    def stats(ds):
+        s = downsample_dataset(ds, cfg.downsample)
+        return fit_normaliser([s.select(tr_idx)], cfg.features)
+
+    base = stats(toy2)
+    pos = toy2.agent_pos.copy()
+    pos[val_idx] = pos[val_idx] * 0.5 + 7.0  # change only validation games
+    moved_val = stats(type(toy2)(**{**toy2.__dict__, "agent_pos": pos}))
+    np.testing.assert_array_equal(base.mean_pp, moved_val.mean_pp)
+    np.testing.assert_array_equal(base.std_pe, moved_val.std_pe)
+    pos = toy2.agent_pos.copy()
+    pos[tr_idx[:3]] += 5.0
+    moved_tr = stats(type(toy2)(**{**toy2.__dict__, "agent_pos": pos}))
+    assert not np.array_equal(base.mean_pe, moved_tr.mean_pe)
+
+
+def test_train_normaliser_matches_split(learned, toy2):
+    cfg, res = learned
+    tr_idx, _ = split_games(toy2.n_games, cfg.val_fraction, cfg.seed, 0)
+    s = downsample_dataset(toy2, cfg.downsample).select(tr_idx)
+    want = fit_normaliser([s], cfg.features)
+    np.testing.assert_allclose(res.model.params.norm.mean_pp, want.mean_pp, rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"features": ("follower_vel", "nope")}, "features"),
+        ({"lr": float("nan")}, "lr"),
+        ({"steps": 0}, "steps"),
+        ({"schedule": "exp"}, "schedule"),
+        ({"val_fraction": 1.0}, "val_fraction"),
+    ],
+)
+def test_bad_config(kwargs, field):
+    with pytest.raises(LfgError) as e:
+        TrainConfig(**kwargs)
+    assert e.value.field == field
+
+
+def test_bad_data(toy2, tmp_path):
+    cfg = TrainConfig(steps=1, **TINY)
+    out = tmp_path / "x.eqx"
+    with pytest.raises(LfgError, match="non-empty"):
+        train([], cfg, out, progress=False)
+    with pytest.raises(LfgError, match="Dataset"):
+        train([np.zeros(3)], cfg, out, progress=False)
+    pos = toy2.agent_pos.copy()
+    pos[0, 3, 1, 0] = np.nan
+    nan_ds = type(toy2)(**{**toy2.__dict__, "agent_pos": pos})
+    with pytest.raises(LfgError, match="NaN"):
+        train([nan_ds], cfg, out, progress=False)
+    with pytest.raises(LfgError, match="batch_size"):
+        train([toy2], TrainConfig(**{**cfg.to_dict(), "batch_size": 500}), out, progress=False)
+    bad_shape = type(toy2)(**{**toy2.__dict__, "leader": toy2.leader[:, :5]})
+    with pytest.raises(LfgError, match="leader"):
+        train([bad_shape], cfg, out, progress=False)
+    other = toy_dataset(n_games=4, n_agents=2, n_goals=2, n_steps=40)
+    other = type(other)(**{**other.__dict__, "meta": {"canvas": 100.0}})
+    first = type(toy2)(**{**toy2.__dict__, "meta": {"canvas": 500.0}})
+    with pytest.raises(LfgError, match="mismatched schemas"):
+        train([first, other], cfg, out, progress=False)
+    assert not out.exists()  # nothing was written for bad input
+
+
+def test_existing_foreign_file_is_not_overwritten(toy2, tmp_path):
+    out = tmp_path / "keep.eqx"
+    out.write_bytes(b"precious")
+    cfg = TrainConfig(steps=1, **TINY)
+    with pytest.raises(LfgError):
+        train([toy2], cfg, out, progress=False)
+    assert out.read_bytes() == b"precious"
