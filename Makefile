@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/lfg demo --out out/demo
+	$(BIN)/lfg reproduce --quick --out out/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -36,6 +36,32 @@ def add_parser(sub) -> None:
     g.add_argument("--repeats", type=int, default=5)
     g.add_argument("--json", action="store_true")
     g.set_defaults(func=run_graph)
+    t = which.add_parser("train", help="training steps/s of a recipe (synthetic batches)")
+    t.add_argument("--recipe", default="paper", help="paper, paper-tbptt, cpu (default paper)")
+    t.add_argument("--agents", type=int, default=2)
+    t.add_argument("--goals", type=int, default=2)
+    t.add_argument("--steps", type=int, default=10, help="timed steps (default 10)")
+    t.add_argument("--json", action="store_true")
+    t.set_defaults(func=run_train)
+
+    i = which.add_parser("infer", help="streaming score updates/s for a batch of games")
+    i.add_argument("--batch", type=int, default=256, help="games per batch (default 256)")
+    i.add_argument("--agents", type=int, default=6)
+    i.add_argument("--goals", type=int, default=4)
+    i.add_argument("--steps", type=int, default=50, help="timed observations (default 50)")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=run_infer)
+
+    pl = which.add_parser("plan", help="Eq. 2 planner decisions/s for a batch of games")
+    pl.add_argument("--batch", type=int, default=100, help="games per batch (default 100)")
+    pl.add_argument("--players", type=int, default=6, help="robot included (default 6)")
+    pl.add_argument("--goals", type=int, default=4)
+    pl.add_argument("--horizon", type=int, default=20, help="k, raw steps ahead (default 20)")
+    pl.add_argument("--model", default=None, help="model file or shipped name (default 3p)")
+    pl.add_argument("--repeats", type=int, default=10)
+    pl.add_argument("--json", action="store_true")
+    pl.set_defaults(func=run_plan)
+
     sv = which.add_parser("serve", help="tick-rate jitter of many bot games on loopback")
     sv.add_argument("--games", type=int, default=50)
     sv.add_argument("--seconds", type=float, default=10.0)
@@ -86,6 +112,53 @@ def run_graph(args: argparse.Namespace) -> int:
     )
     for k in ("greedy", "exact", "marginals"):
         print(f"  {k:<10} {r[k + '_graphs_per_s']:>12,.0f} graphs/s")
+    return 0
+
+
+def _print_dict(r: dict, as_json: bool, headline: str) -> None:
+    if as_json:
+        print(json.dumps(r, indent=2, default=str))
+        return
+    print(headline)
+    for k, v in r.items():
+        print(f"  {k:<22} {v:,.3f}" if isinstance(v, float) else f"  {k:<22} {v}")
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from lfg.model.bench import bench_train
+    from lfg.model.recipes import recipe
+
+    r = bench_train(recipe(args.recipe), n_agents=args.agents, n_goals=args.goals, steps=args.steps)
+    r = {"recipe": args.recipe, **r}
+    _print_dict(r, args.json, f"recipe {args.recipe}: {r['steps_per_s']:.1f} training steps/s")
+    return 0
+
+
+def run_infer(args: argparse.Namespace) -> int:
+    from lfg.model.bench import bench_infer
+
+    r = bench_infer(
+        batch_games=args.batch, n_agents=args.agents, n_goals=args.goals, steps=args.steps
+    )
+    _print_dict(r, args.json, f"{r['updates_per_s']:,.0f} streaming game updates/s")
+    return 0
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from lfg.model.checkpoint import load_model
+    from lfg.models import resolve_model_path
+    from lfg.planning.bench import bench_plan
+
+    model = load_model(resolve_model_path(args.model))
+    r = bench_plan(
+        model,
+        batch_games=args.batch,
+        n_players=args.players,
+        n_goals=args.goals,
+        horizon=args.horizon,
+        repeats=args.repeats,
+    )
+    _print_dict(r, args.json, f"{r['decisions_per_s']:,.0f} planner decisions/s")
     return 0
 
 

@@ -28,6 +28,11 @@ def add_parser(sub) -> None:
         action="store_true",
         help="start afresh even if --out holds a checkpoint of this run",
     )
+    p.add_argument(
+        "--ship",
+        default=None,
+        help="also write a weights-only copy (no optimiser state) here, for distribution",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
 
@@ -56,8 +61,13 @@ def run(args: argparse.Namespace) -> int:
     res = train(
         data, cfg, args.out, init_from=args.init_from, progress=True, resume=not args.no_resume
     )
-    summary = {
-        "out": str(res.out_path),
+    summary = {"out": str(res.out_path)}
+    if args.ship:
+        from lfg.model.checkpoint import save_model
+
+        info = {"kind": "model", "val_acc": res.val_acc, "steps": res.steps}
+        summary["ship"] = str(save_model(args.ship, res.model, info))
+    summary |= {
         "csv": str(res.csv_path),
         "plot": str(res.png_path),
         "steps": res.steps,

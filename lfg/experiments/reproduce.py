@@ -136,8 +136,10 @@ class Run:
         print(f"[{name}] running ...", flush=True)
         result = fn()
         result["wall_s"] = round(time.perf_counter() - t0, 1)
+        # What is returned is what a resumed run reads back (tuples as lists, floats).
+        result = json.loads(json.dumps(result, default=float))
         atomic_write(path, lambda p: p.write_text(
-            json.dumps({"fingerprint": fp, "result": result}, default=float)))
+            json.dumps({"fingerprint": fp, "result": result})))
         print(f"[{name}] done in {result['wall_s']:.0f} s", flush=True)
         return result
 

@@ -1,0 +1,80 @@
+"""Speed of the Eq. 2 planner: robot decisions per second for a batch of games."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from lfg.errors import LfgError
+from lfg.game.config import GameConfig
+from lfg.game.core import N_ACTIONS, reset_batch
+from lfg.planning.lfg_policy import LFGPolicy
+from lfg.planning.objectives import FollowRobot, LeadToGoal
+from lfg.planning.task import TaskSpec
+
+
+def bench_plan(
+    model: Any,
+    batch_games: int = 100,
+    n_players: int = 6,
+    n_goals: int = 4,
+    horizon: int = 20,
+    target: str = "influential",
+    kind: str = "adversarial",
+    repeats: int = 10,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Time one planning decision (all 5 actions x k predicted steps) for every game.
+
+    Args:
+        model: a `LeadershipModel` or its params (speed does not depend on the weights).
+        batch_games: games planned in one call. n_players: robot included.
+        horizon: k. target: the planner's target rule. kind: "adversarial" or "cooperative".
+        repeats: timed calls after one compiling call.
+    Returns decisions_per_s (games planned per second), ms_per_call, compile_s and the
+    shapes.
+    """
+    for name, v, lo in (("batch_games", batch_games, 1), ("repeats", repeats, 1)):
+        if not isinstance(v, int) or v < lo:
+            raise LfgError(name, f"must be an integer >= {lo}, got {v!r}")
+    if kind not in ("adversarial", "cooperative"):
+        raise LfgError("kind", f"must be 'adversarial' or 'cooperative', got {kind!r}")
+    params = getattr(model, "params", model)
+    config = GameConfig.for_task(n_players, n_goals)
+    objective = LeadToGoal() if kind == "cooperative" else FollowRobot()
+    policy = LFGPolicy(params=params, objective=objective, target=target, horizon=horizon)
+    k_reset, k_goal, k_act = jax.random.split(jax.random.key(seed), 3)
+    state = reset_batch(k_reset, config, batch_games)
+    none = jnp.full((batch_games,), -1, jnp.int32)
+    g_star = jax.random.randint(k_goal, (batch_games,), 0, n_goals, dtype=jnp.int32)
+    task = TaskSpec(kind, g_star if kind == "cooperative" else none, none)
+    rs = policy.init(k_act, state, config, task)
+
+    # state.t stays 0, so every call plans (t % replan_every == 0).
+    @eqx.filter_jit
+    def decide(rs):
+        return policy.act(k_act, rs, state, config)
+
+    t0 = time.perf_counter()
+    jax.block_until_ready(decide(rs))
+    compile_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        action, rs = decide(rs)
+    jax.block_until_ready(action)
+    dt = (time.perf_counter() - t0) / repeats
+    return {
+        "decisions_per_s": batch_games / dt,
+        "ms_per_call": dt * 1e3,
+        "compile_s": compile_s,
+        "batch_games": batch_games,
+        "n_players": n_players,
+        "n_goals": n_goals,
+        "actions": N_ACTIONS,
+        "horizon": horizon,
+        "device": jax.devices()[0].device_kind,
+    }
