@@ -28,8 +28,13 @@ def plot_fig5(models: dict[str, Any], path: Path) -> Path:
     for name, m in models.items():
         h = m["history"]
         if h:
-            ax.plot([x["step"] for x in h], [x["val_acc"] for x in h], marker="o", ms=3,
-                    label=f"{name[0]} players, simulated (ours)")
+            ax.plot(
+                [x["step"] for x in h],
+                [x["val_acc"] for x in h],
+                marker="o",
+                ms=3,
+                label=f"{name[0]} players, simulated (ours)",
+            )
     for label, acc in (("2 players, simulated", 0.83), ("3 players, simulated", 0.74)):
         ax.axhline(acc, ls="--", lw=1, color="grey")
         ax.text(ax.get_xlim()[1], acc, f" paper {label}: {acc}", va="center", fontsize=7)
@@ -62,8 +67,10 @@ def plot_fig7(res: dict[str, Any], path: Path) -> Path:
 def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
     """Mean game time against the number of players, adversarial m = 2 (paper Fig. 8)."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    adv = sorted((c for c in cells.values() if c["kind"] == "adversarial" and c["m"] == 2),
-                 key=lambda c: c["n"])
+    adv = sorted(
+        (c for c in cells.values() if c["kind"] == "adversarial" and c["m"] == 2),
+        key=lambda c: c["n"],
+    )
     for i, pol in enumerate(paper.ADVERSARIAL_POLICIES):
         ns = [c["n"] for c in adv if pol in c["summary"]]
         if not ns:
@@ -72,8 +79,15 @@ def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
         lo = [c["summary"][pol]["ci95_low"] for c in adv if pol in c["summary"]]
         hi = [c["summary"][pol]["ci95_high"] for c in adv if pol in c["summary"]]
         color = f"C{i}"
-        ax.errorbar(ns, mean, yerr=[np.subtract(mean, lo), np.subtract(hi, mean)],
-                    marker="o", capsize=3, color=color, label=pol)
+        ax.errorbar(
+            ns,
+            mean,
+            yerr=[np.subtract(mean, lo), np.subtract(hi, mean)],
+            marker="o",
+            capsize=3,
+            color=color,
+            label=pol,
+        )
         pn = sorted(paper.TABLE_II[pol])
         ax.plot(pn, [paper.TABLE_II[pol][n][0] for n in pn], ls=":", color=color)
     ax.set_xlabel("number of players n (m = 2 goals)")
@@ -83,8 +97,16 @@ def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
     return _save(fig, path)
 
 
-def animate_task(model_path: str, kind: str, n: int, m: int, seed: int, path: Path,
-                 horizon: int = 20, max_steps: int = 1000) -> Path:
+def animate_task(
+    model_path: str,
+    kind: str,
+    n: int,
+    m: int,
+    seed: int,
+    path: Path,
+    horizon: int = 20,
+    max_steps: int = 1000,
+) -> Path:
     """One game of the LFG_influential_pursuer robot, drawn with the graph's edges."""
     from lfg.data.simulate import trajectory_to_dataset
     from lfg.experiments.tasks import CellSpec, run_cell
@@ -103,7 +125,6 @@ def animate_task(model_path: str, kind: str, n: int, m: int, seed: int, path: Pa
     leader = np.asarray(prune_greedy_jit(w))
 
     def edges(t: int):
-        return [(i, int(leader[t, i]), float(w[t, i, leader[t, i]]))
-                for i in range(ds.n_agents)]
+        return [(i, int(leader[t, i]), float(w[t, i, leader[t, i]])) for i in range(ds.n_agents)]
 
     return render_game(ds, 0, path, edges_fn=edges)

@@ -63,22 +63,28 @@ class Report:
                 out.append(f"<p>{e(b)}</p>")
             elif kind == "table":
                 header, rows = b
-                out.append("<table><tr>" + "".join(f"<th>{e(str(h))}</th>" for h in header)
-                           + "</tr>")
-                out += ["<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>"
-                        for r in rows]
+                out.append(
+                    "<table><tr>" + "".join(f"<th>{e(str(h))}</th>" for h in header) + "</tr>"
+                )
+                out += [
+                    "<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>" for r in rows
+                ]
                 out.append("</table>")
             elif kind == "image":
-                out.append(f"<figure><img src='{e(b[0])}' alt='{e(b[1])}'>"
-                           f"<figcaption>{e(b[1])}</figcaption></figure>")
+                out.append(
+                    f"<figure><img src='{e(b[0])}' alt='{e(b[1])}'>"
+                    f"<figcaption>{e(b[1])}</figcaption></figure>"
+                )
         out.append("</body></html>")
         return "\n".join(out)
 
     def write(self, out_dir: Path, results: dict[str, Any]) -> None:
         atomic_write(out_dir / "report.md", lambda p: p.write_text(self.markdown()))
         atomic_write(out_dir / "report.html", lambda p: p.write_text(self.html()))
-        atomic_write(out_dir / "results.json",
-                     lambda p: p.write_text(json.dumps(results, indent=1, default=_plain)))
+        atomic_write(
+            out_dir / "results.json",
+            lambda p: p.write_text(json.dumps(results, indent=1, default=_plain)),
+        )
 
 
 def _plain(x: Any) -> Any:

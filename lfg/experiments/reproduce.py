@@ -44,8 +44,15 @@ class Sizes:
 
 
 QUICK = Sizes(
-    train_games=2000, table1_games=16, table1_stride=25, fig7_tasks=4, adversarial_games=8,
-    cooperative_games=16, table2_players=(3, 4), table3_goals=(1, 2), table4_goals=(2, 3),
+    train_games=2000,
+    table1_games=16,
+    table1_stride=25,
+    fig7_tasks=4,
+    adversarial_games=8,
+    cooperative_games=16,
+    table2_players=(3, 4),
+    table3_goals=(1, 2),
+    table4_goals=(2, 3),
     real_max_games=1,
 )
 
@@ -138,8 +145,9 @@ class Run:
         result["wall_s"] = round(time.perf_counter() - t0, 1)
         # What is returned is what a resumed run reads back (tuples as lists, floats).
         result = json.loads(json.dumps(result, default=float))
-        atomic_write(path, lambda p: p.write_text(
-            json.dumps({"fingerprint": fp, "result": result})))
+        atomic_write(
+            path, lambda p: p.write_text(json.dumps({"fingerprint": fp, "result": result}))
+        )
         print(f"[{name}] done in {result['wall_s']:.0f} s", flush=True)
         return result
 
@@ -165,8 +173,9 @@ def section_training(run: Run) -> dict[str, Any]:
         from lfg.model.train import train
 
         for name, players in (("2p", 2), ("3p", 3)):
-            ds = simulate_dataset(players, 2, run.cfg.sizes.train_games, run.cfg.seed,
-                                  progress=True)
+            ds = simulate_dataset(
+                players, 2, run.cfg.sizes.train_games, run.cfg.seed, progress=True
+            )
             path = Path(run.model_path(name))
             path.parent.mkdir(parents=True, exist_ok=True)
             train([ds], recipe(run.cfg.recipe), path, progress=True, resume=True)
@@ -215,22 +224,27 @@ def section_table1(run: Run) -> dict[str, Any]:
     s = run.cfg.sizes
     rows = []
     tests = {n: _test_sets(n, s.table1_games, run.cfg.seed) for n in (3, 4, 5)}
-    for train_name, label, test_ns in (("2p", "2 players, simulated", (3, 4, 5)),
-                                       ("3p", "3 players, simulated", (4, 5))):
+    for train_name, label, test_ns in (
+        ("2p", "2 players, simulated", (3, 4, 5)),
+        ("3p", "3 players, simulated", (4, 5)),
+    ):
         scorers = _scorers(run.model_path(train_name))
         for n in test_ns:
             parts = [evaluate_graph(ds, scorers, stride=s.table1_stride) for ds in tests[n]]
             names = list(parts[0]["baselines"])
-            rows.append({
-                "train": label,
-                "test": f"{n} players, simulated",
-                "accuracy": float(np.mean([p["accuracy"] for p in parts])),
-                "random_accuracy": float(np.mean([p["random_accuracy"] for p in parts])),
-                "baselines": {k: float(np.mean([p["baselines"][k] for p in parts]))
-                              for k in names},
-                "paper": paper.TABLE_I.get((label, f"{n} players, simulated")),
-                "n_examples": int(sum(p["n_examples"] for p in parts)),
-            })
+            rows.append(
+                {
+                    "train": label,
+                    "test": f"{n} players, simulated",
+                    "accuracy": float(np.mean([p["accuracy"] for p in parts])),
+                    "random_accuracy": float(np.mean([p["random_accuracy"] for p in parts])),
+                    "baselines": {
+                        k: float(np.mean([p["baselines"][k] for p in parts])) for k in names
+                    },
+                    "paper": paper.TABLE_I.get((label, f"{n} players, simulated")),
+                    "n_examples": int(sum(p["n_examples"] for p in parts)),
+                }
+            )
     return {"rows": rows}
 
 
@@ -265,9 +279,13 @@ def section_real(run: Run) -> dict[str, Any]:
         if run.cfg.sizes.real_max_games:
             ds = ds.select(slice(0, run.cfg.sizes.real_max_games))
         r = evaluate_real(ds, scorers, stride=5)
-        scenes[scene.name] = {"goals": goals, "group_coherence": r["group_coherence"],
-                              "goal_accuracy": {k: v for k, v in r["goal_accuracy"].items()
-                                                if k in ("model", "chance", "baselines")}}
+        scenes[scene.name] = {
+            "goals": goals,
+            "group_coherence": r["group_coherence"],
+            "goal_accuracy": {
+                k: v for k, v in r["goal_accuracy"].items() if k in ("model", "chance", "baselines")
+            },
+        }
     return {"scenes": scenes}
 
 
@@ -279,13 +297,19 @@ def section_fig7(run: Run) -> dict[str, Any]:
     from lfg.planning.registry import make_policy
 
     model = load_model(run.model_path("3p"))
-    pols = {"LFG": make_policy("LFG_edge", "edge", model, horizon=run.cfg.horizon),
-            "random": make_policy("random", "edge")}
-    res = run_edge_task(model, pols, n_tasks=run.cfg.sizes.fig7_tasks, seed=run.cfg.seed,
-                        steps=run.cfg.sizes.max_steps)
+    pols = {
+        "LFG": make_policy("LFG_edge", "edge", model, horizon=run.cfg.horizon),
+        "random": make_policy("random", "edge"),
+    }
+    res = run_edge_task(
+        model,
+        pols,
+        n_tasks=run.cfg.sizes.fig7_tasks,
+        seed=run.cfg.seed,
+        steps=run.cfg.sizes.max_steps,
+    )
     plot_fig7(res, run.out / "fig7.png")
-    return {k: {"mean": v.mean, "per_task": v.w_ir.mean(axis=1).tolist()}
-            for k, v in res.items()}
+    return {k: {"mean": v.mean, "per_task": v.w_ir.mean(axis=1).tolist()} for k, v in res.items()}
 
 
 def _cells(s: Sizes) -> list[tuple[str, str, int, int, int]]:
@@ -316,8 +340,19 @@ def section_tables(run: Run) -> dict[str, Any]:
         pols = paper.ADVERSARIAL_POLICIES if kind == "adversarial" else paper.COOPERATIVE_POLICIES
         seed = run.cfg.seed + 100 * n + m
         for pol in pols:
-            jobs.append((kind, n, m, games, seed, pol, run.model_path("3p"), run.cfg.horizon,
-                         run.cfg.sizes.max_steps))
+            jobs.append(
+                (
+                    kind,
+                    n,
+                    m,
+                    games,
+                    seed,
+                    pol,
+                    run.model_path("3p"),
+                    run.cfg.horizon,
+                    run.cfg.sizes.max_steps,
+                )
+            )
             keys.append((table, kind, n, m, pol))
     results = run.backend.map(run_policy_job, jobs, desc="tables")
     cells: dict[str, Any] = {}
@@ -334,7 +369,10 @@ def section_tables(run: Run) -> dict[str, Any]:
             metric, diff = "success", paired_rate_difference
         c["paired"] = {
             f"{a} - {b}": diff(np.array(raw[a][metric]), np.array(raw[b][metric]))
-            for a in raw if a.startswith("LFG") for b in raw if not b.startswith("LFG")
+            for a in raw
+            if a.startswith("LFG")
+            for b in raw
+            if not b.startswith("LFG")
         }
     plot_fig8(cells, run.out / "fig8.png")
     return {"cells": cells}
@@ -345,11 +383,22 @@ def section_animations(run: Run) -> dict[str, Any]:
     from lfg.experiments.figures import animate_task
 
     files = {}
-    for kind, name, n, m in (("adversarial", "fig9_adversarial.gif", 4, 2),
-                             ("cooperative", "fig10_cooperative.gif", 4, 3)):
-        files[kind] = str(animate_task(run.model_path("3p"), kind, n, m, run.cfg.seed,
-                                       run.out / name, horizon=run.cfg.horizon,
-                                       max_steps=run.cfg.sizes.max_steps))
+    for kind, name, n, m in (
+        ("adversarial", "fig9_adversarial.gif", 4, 2),
+        ("cooperative", "fig10_cooperative.gif", 4, 3),
+    ):
+        files[kind] = str(
+            animate_task(
+                run.model_path("3p"),
+                kind,
+                n,
+                m,
+                run.cfg.seed,
+                run.out / name,
+                horizon=run.cfg.horizon,
+                max_steps=run.cfg.sizes.max_steps,
+            )
+        )
     return {"files": files}
 
 
@@ -369,8 +418,7 @@ def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = SECTIONS) -> dict[st
     if unknown:
         raise LfgError("sections", f"unknown {sorted(unknown)}; allowed {list(SECTIONS)}")
     if cfg.recipe not in ("cpu", "paper", "paper-tbptt"):
-        raise LfgError("recipe", f"unknown recipe {cfg.recipe!r}; allowed cpu, paper, "
-                       "paper-tbptt")
+        raise LfgError("recipe", f"unknown recipe {cfg.recipe!r}; allowed cpu, paper, paper-tbptt")
     run = Run(cfg)
     t0 = time.perf_counter()
     results: dict[str, Any] = {"config": cfg.fingerprint()}

@@ -17,13 +17,28 @@ def _training(rep: Report, r: dict[str, Any]) -> None:
     rows = []
     for name, label in (("2p", "2 players, simulated"), ("3p", "3 players, simulated")):
         m = r["models"][name]
-        rows.append([label, _f(m["val_acc"]), _f(paper.VAL_ACCURACY[label]), m["steps"],
-                     _f(m["train_wall_s"], 0)])
+        rows.append(
+            [
+                label,
+                _f(m["val_acc"]),
+                _f(paper.VAL_ACCURACY[label]),
+                m["steps"],
+                _f(m["train_wall_s"], 0),
+            ]
+        )
     rep.table(["training data", "ours", "paper", "steps", "training wall time (s)"], rows)
-    ok = all((r["models"][n]["val_acc"] or 0) >= paper.VAL_ACCURACY[lab] for n, lab in
-             (("2p", "2 players, simulated"), ("3p", "3 players, simulated")))
-    rep.text("Verdict: " + ("both models reach or beat the paper's validation accuracy."
-                            if ok else "below the paper's validation accuracy (see the table)."))
+    ok = all(
+        (r["models"][n]["val_acc"] or 0) >= paper.VAL_ACCURACY[lab]
+        for n, lab in (("2p", "2 players, simulated"), ("3p", "3 players, simulated"))
+    )
+    rep.text(
+        "Verdict: "
+        + (
+            "both models reach or beat the paper's validation accuracy."
+            if ok
+            else "below the paper's validation accuracy (see the table)."
+        )
+    )
     rep.image("fig5.png", "Fig. 5: validation accuracy against training steps")
 
 
@@ -36,18 +51,38 @@ def _table1(rep: Report, r: dict[str, Any]) -> None:
         best_base = max(base.values()) if base else 0.0
         wins += row["accuracy"] >= (p[0] or 0)
         beats += row["accuracy"] > best_base
-        rows.append([row["train"], row["test"], _f(row["accuracy"]), _f(p[0]),
-                     _f(row["random_accuracy"]), _f(p[1])]
-                    + [_f(v) for v in base.values()])
+        rows.append(
+            [
+                row["train"],
+                row["test"],
+                _f(row["accuracy"]),
+                _f(p[0]),
+                _f(row["random_accuracy"]),
+                _f(p[1]),
+            ]
+            + [_f(v) for v in base.values()]
+        )
     names = list(r["rows"][0]["baselines"]) if r["rows"] else []
-    rep.table(["training", "testing", "LFG (ours)", "LFG (paper)", "random (ours)",
-               "random (paper)", *names], rows)
+    rep.table(
+        [
+            "training",
+            "testing",
+            "LFG (ours)",
+            "LFG (paper)",
+            "random (ours)",
+            "random (paper)",
+            *names,
+        ],
+        rows,
+    )
     n = len(r["rows"])
-    rep.text(f"Verdict: ours at or above the paper's LFG accuracy in {wins} of {n} rows; "
-             f"above every baseline in {beats} of {n} rows. Test games: half with 1 goal, "
-             "half with 2 (this mixture reproduces the paper's random column); accuracy is "
-             "the mean over leader configurations of the fraction of agents whose G* "
-             "leader is the true one (docs/evaluation.md).")
+    rep.text(
+        f"Verdict: ours at or above the paper's LFG accuracy in {wins} of {n} rows; "
+        f"above every baseline in {beats} of {n} rows. Test games: half with 1 goal, "
+        "half with 2 (this mixture reproduces the paper's random column); accuracy is "
+        "the mean over leader configurations of the fraction of agents whose G* "
+        "leader is the true one (docs/evaluation.md)."
+    )
 
 
 def _real(rep: Report, r: dict[str, Any]) -> None:
@@ -58,22 +93,42 @@ def _real(rep: Report, r: dict[str, Any]) -> None:
     rows = []
     for scene, s in r["scenes"].items():
         gc, ga = s["group_coherence"], s["goal_accuracy"]
-        rows.append([scene, _f(gc["model"]), _f(gc["chance"]),
-                     " / ".join(f"{k} {_f(v)}" for k, v in gc["baselines"].items()),
-                     _f(ga["model"]), _f(ga["chance"]),
-                     " / ".join(f"{k} {_f(v)}" for k, v in ga["baselines"].items())])
-    rep.table(["scene", "group coherence: model", "chance", "baselines",
-               "goal accuracy: model", "chance", "baselines"], rows)
+        rows.append(
+            [
+                scene,
+                _f(gc["model"]),
+                _f(gc["chance"]),
+                " / ".join(f"{k} {_f(v)}" for k, v in gc["baselines"].items()),
+                _f(ga["model"]),
+                _f(ga["chance"]),
+                " / ".join(f"{k} {_f(v)}" for k, v in ga["baselines"].items()),
+            ]
+        )
+    rep.table(
+        [
+            "scene",
+            "group coherence: model",
+            "chance",
+            "baselines",
+            "goal accuracy: model",
+            "chance",
+            "baselines",
+        ],
+        rows,
+    )
 
 
 def _fig7(rep: Report, r: dict[str, Any]) -> None:
     rep.heading("Fig. 7: changing an edge (the robot becomes a human's leader)")
-    rep.table(["robot", "mean w_{i,r} (ours)", "paper"],
-              [[k, _f(v["mean"]), _f(paper.FIG7.get(k))] for k, v in r.items()
-               if isinstance(v, dict)])
+    rep.table(
+        ["robot", "mean w_{i,r} (ours)", "paper"],
+        [[k, _f(v["mean"]), _f(paper.FIG7.get(k))] for k, v in r.items() if isinstance(v, dict)],
+    )
     lfg, rnd = r["LFG"]["mean"], r["random"]["mean"]
-    rep.text(f"Verdict: the LFG robot {'raises' if lfg > rnd else 'does not raise'} w_{{i,r}} "
-             f"above the random robot ({lfg:.2f} vs {rnd:.2f}; paper 0.73 vs 0.26).")
+    rep.text(
+        f"Verdict: the LFG robot {'raises' if lfg > rnd else 'does not raise'} w_{{i,r}} "
+        f"above the random robot ({lfg:.2f} vs {rnd:.2f}; paper 0.73 vs 0.26)."
+    )
     rep.image("fig7.png", "Fig. 7: smoothed w_{i,r} over time, mean over tasks")
 
 
@@ -89,31 +144,55 @@ def _cell_text(c: dict[str, Any], pol: str) -> str:
 def _tables(rep: Report, r: dict[str, Any]) -> None:
     cells = r["cells"]
     specs = (
-        ("Table II: adversarial game time, m = 2 (mean ± sd)", "adversarial", "n",
-         lambda c: c["m"] == 2, paper.TABLE_II, paper.ADVERSARIAL_POLICIES),
-        ("Table III: adversarial game time, n = 4 (mean ± sd)", "adversarial", "m",
-         lambda c: c["n"] == 4, paper.TABLE_III, paper.ADVERSARIAL_POLICIES),
-        ("Table IV: cooperative success rate, n = 4 [95% CI]", "cooperative", "m",
-         lambda c: True, paper.TABLE_IV, paper.COOPERATIVE_POLICIES),
+        (
+            "Table II: adversarial game time, m = 2 (mean ± sd)",
+            "adversarial",
+            "n",
+            lambda c: c["m"] == 2,
+            paper.TABLE_II,
+            paper.ADVERSARIAL_POLICIES,
+        ),
+        (
+            "Table III: adversarial game time, n = 4 (mean ± sd)",
+            "adversarial",
+            "m",
+            lambda c: c["n"] == 4,
+            paper.TABLE_III,
+            paper.ADVERSARIAL_POLICIES,
+        ),
+        (
+            "Table IV: cooperative success rate, n = 4 [95% CI]",
+            "cooperative",
+            "m",
+            lambda c: True,
+            paper.TABLE_IV,
+            paper.COOPERATIVE_POLICIES,
+        ),
     )
     for title, kind, axis, keep, ref, pols in specs:
         rep.heading(title)
-        cs = sorted((c for c in cells.values() if c["kind"] == kind and keep(c)),
-                    key=lambda c: c[axis])
+        cs = sorted(
+            (c for c in cells.values() if c["kind"] == kind and keep(c)), key=lambda c: c[axis]
+        )
         if not cs:
             rep.text("Not run at these sizes.")
             continue
-        header = ["policy"] + [f"{axis}={c[axis]} ours" for c in cs] + [
-            f"{axis}={c[axis]} paper" for c in cs]
+        header = (
+            ["policy"]
+            + [f"{axis}={c[axis]} ours" for c in cs]
+            + [f"{axis}={c[axis]} paper" for c in cs]
+        )
         rows = []
         for pol in pols:
             theirs = ref.get(pol, {})
             paper_cells = []
             for c in cs:
                 v = theirs.get(c[axis])
-                paper_cells.append("—" if v is None else
-                                   (f"{v[0]:.1f} ± {v[1]:.1f}" if isinstance(v, tuple)
-                                    else f"{v:.2f}"))
+                paper_cells.append(
+                    "—"
+                    if v is None
+                    else (f"{v[0]:.1f} ± {v[1]:.1f}" if isinstance(v, tuple) else f"{v:.2f}")
+                )
             rows.append([pol] + [_cell_text(c, pol) for c in cs] + paper_cells)
         rep.table(header, rows)
         rep.text("Verdict: " + _verdict(cs, kind, axis))
@@ -131,19 +210,28 @@ def _verdict(cs: list[dict[str, Any]], kind: str, axis: str) -> str:
         best = max(c["summary"], key=lambda p: c["summary"][p][key])
         lines.append(f"{axis}={c[axis]}: best {best}")
     metric = "longer games" if kind == "adversarial" else "higher success"
-    return (f"an LFG policy beats a baseline ({metric}, paired on the same games, p < 0.05) "
-            f"in {sig} of {total} LFG-vs-baseline comparisons; " + "; ".join(lines) + ".")
+    return (
+        f"an LFG policy beats a baseline ({metric}, paired on the same games, p < 0.05) "
+        f"in {sig} of {total} LFG-vs-baseline comparisons; " + "; ".join(lines) + "."
+    )
 
 
 def build_report(results: dict[str, Any], cfg: Any) -> Report:
     rep = Report("Reproduction of 'Influencing Leading and Following in Human-Robot Teams'")
-    rep.text(f"Run: quick={cfg.quick}, shipped models={cfg.shipped}, recipe={cfg.recipe}, "
-             f"backend={cfg.backend}, planner horizon k={cfg.horizon}, seed={cfg.seed}; "
-             f"total wall time {results.get('wall_s', 0):.0f} s. Every number below was "
-             "measured by this run; the paper's are printed beside them. Where they differ, "
-             "docs/reproduction.md says why we think so.")
-    for name, fn in (("training", _training), ("table1", _table1), ("real", _real),
-                     ("fig7", _fig7), ("tables", _tables)):
+    rep.text(
+        f"Run: quick={cfg.quick}, shipped models={cfg.shipped}, recipe={cfg.recipe}, "
+        f"backend={cfg.backend}, planner horizon k={cfg.horizon}, seed={cfg.seed}; "
+        f"total wall time {results.get('wall_s', 0):.0f} s. Every number below was "
+        "measured by this run; the paper's are printed beside them. Where they differ, "
+        "docs/reproduction.md says why we think so."
+    )
+    for name, fn in (
+        ("training", _training),
+        ("table1", _table1),
+        ("real", _real),
+        ("fig7", _fig7),
+        ("tables", _tables),
+    ):
         if name in results:
             fn(rep, results[name])
     if "animations" in results:

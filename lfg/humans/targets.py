@@ -47,10 +47,12 @@ class TargetRule(Protocol):
         key: jax.Array,
         target: jax.Array,
         heading: jax.Array,
+        wait: jax.Array,
         state: GameState,
         config: GameConfig,
     ) -> jax.Array:
-        """(H, *B) new goal index, given agents' smoothed headings (A, 2, *B)."""
+        """(H, *B) new goal index, given agents' smoothed headings (A, 2, *B) and the steps
+        each human has waited at each goal (H, M, *B)."""
         ...
 
 
@@ -88,14 +90,15 @@ class SocialTarget:
 
     cost_g = dist(i, g) + crowd * dist(c_i, g)
              - weight * sum_{j != i} exp(-dist(i, j) / range) * max(0, cos(v_j, g - q_j))
-             + impatience * wait_i * [g is i's target]
+             + impatience * wait_{i,g}
 
     v_j is agent j's smoothed heading, c_i the centre of the other agents. A human switches
     when another goal's cost is lower by more than `hysteresis`. So a nearby agent walking
     toward a goal pulls the human's choice toward it (the simplest rule in which following
     a leader can change one's goal), and a human left waiting alone at its goal slowly gives
     up on it in favour of where the others are (without this, teams split over several
-    goals wait forever).
+    goals wait forever). wait_{i,g} counts the steps i has waited at g (`TaskHumans`); it
+    is kept after i leaves, so a human who gave up on a goal does not turn back to it.
     """
 
     weight: float = 60.0
@@ -130,9 +133,7 @@ class SocialTarget:
         return dist + self.crowd * crowd - self.weight * social
 
     def update(self, key, target, heading, wait, state, config):
-        cost = self.cost(heading, state, config)
-        own = jnp.arange(config.n_goals).reshape((1, -1) + (1,) * state.t.ndim) == target[:, None]
-        cost = cost + own * (self.impatience * wait)[:, None]
+        cost = self.cost(heading, state, config) + self.impatience * wait
         return switch_with_hysteresis(target, cost, self.hysteresis)
 
 

@@ -27,7 +27,8 @@ from lfg.humans.targets import SocialTarget, TargetRule
 
 class TaskState(eqx.Module):
     """target: (H, *B) int32 goal index; heading: (A, 2, *B) smoothed agent velocities;
-    wait: (H, *B) int32 steps spent within capture range of the (uncaptured) target;
+    wait: (H, M, *B) int32 steps each human has spent waiting at each goal (within
+    capture range of it as its target, not following anyone), never forgotten in a game;
     follow: whom each human follows (`lfg.humans.follow`)."""
 
     target: jax.Array
@@ -48,6 +49,10 @@ class TaskHumans:
         target_rule: how the target goal is chosen and changed.
         follow_rule: when a human follows another agent (its leader is then that agent,
             attracted with `theta_goal`, while it keeps its own target goal in mind).
+        patient_when_joined: a human waiting at its goal does not grow impatient while
+            another human walks toward that goal (cos(heading, direction to the goal) >
+            `joined_cos`). Without it, two humans waiting at different goals give up at
+            the same time, swap goals, and can keep swapping until the time limit.
     """
 
     field: FieldConfig = dc_field(default_factory=FieldConfig)
@@ -59,6 +64,8 @@ class TaskHumans:
     heading_decay: float = 0.1
     target_rule: TargetRule = dc_field(default_factory=SocialTarget)
     follow_rule: FollowRule = dc_field(default_factory=FollowRule)
+    patient_when_joined: bool = True
+    joined_cos: float = 0.7
 
     def __post_init__(self) -> None:
         if not 0.0 < self.heading_decay <= 1.0:
@@ -68,7 +75,7 @@ class TaskHumans:
         return TaskState(
             target=self.target_rule.initial(key, state, config),
             heading=jnp.zeros_like(state.agent_pos),
-            wait=jnp.zeros((config.n_humans,) + state.t.shape, jnp.int32),
+            wait=jnp.zeros((config.n_humans, config.n_goals) + state.t.shape, jnp.int32),
             follow=init_follow(config, state.t.shape),
         )
 
@@ -86,6 +93,18 @@ class TaskHumans:
         # Alone in the game: the crowd is oneself (no pull).
         return jnp.where(jnp.asarray(w.sum() > 0), c, state.agent_pos[:h])
 
+    def someone_coming(self, heading, goal_xy, state: GameState, config: GameConfig):
+        """(H, *B) bool: another human walks toward human i's goal (outside its range)."""
+        h, nb = config.n_humans, state.t.ndim
+        to_goal = goal_xy[:, None] - state.agent_pos[None, :h]  # (i, j, 2, *B)
+        dist = jnp.sqrt(to_goal[:, :, 0] ** 2 + to_goal[:, :, 1] ** 2)
+        v = heading[None, :h]
+        speed = jnp.sqrt(v[:, :, 0] ** 2 + v[:, :, 1] ** 2)
+        cos = (to_goal * v).sum(axis=2) / jnp.maximum(dist * speed, 1e-9)
+        other = ~jnp.eye(h, dtype=bool).reshape((h, h) + (1,) * nb)
+        coming = other & (cos > self.joined_cos) & (dist > config.capture_radius)
+        return coming.any(axis=1)
+
     def act(self, key, hstate: TaskState, state: GameState, config: GameConfig):
         h, a = config.n_humans, config.n_agents
         heading = (1 - self.heading_decay) * hstate.heading + self.heading_decay * state.agent_vel
@@ -95,7 +114,13 @@ class TaskHumans:
         goal_xy = gather_cols(state.goal_pos, target)
         d = state.agent_pos[:h] - goal_xy
         arrived = (d[:, 0] ** 2 + d[:, 1] ** 2) <= config.capture_radius**2
-        wait = jnp.where((target == hstate.target) & arrived & ~following, hstate.wait + 1, 0)
+        grow = jnp.ones_like(arrived, dtype=bool)
+        if self.patient_when_joined and h > 1:
+            grow = ~self.someone_coming(heading, goal_xy, state, config)
+        stay = (target == hstate.target) & arrived & ~following & grow
+        # Remembered per goal: a human who gave up on a goal does not return to it at once.
+        at = one_hot_cols(target, config.n_goals) > 0  # (H, M, *B)
+        wait = hstate.wait + (at & stay[:, None]).astype(jnp.int32)
         lead_xy = gather_cols(state.agent_pos, jnp.maximum(follow.leader, 0))
         goal_xy = jnp.where(following[:, None], lead_xy, goal_xy)
         crowd = self.crowd_centre(state, config)

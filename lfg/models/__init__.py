@@ -28,6 +28,7 @@ def resolve_model_path(spec: str | None) -> Path:
         return shipped_model_path(spec)
     p = Path(spec)
     if not p.exists():
-        raise LfgError("model", f"no such model file: {p} (or use a shipped one: "
-                       f"{sorted(SHIPPED)})")
+        raise LfgError(
+            "model", f"no such model file: {p} (or use a shipped one: {sorted(SHIPPED)})"
+        )
     return p

@@ -78,8 +78,10 @@ class LFGPolicy(eqx.Module):
             (i* of the current graph: LFG_influential_pursuer) or "task" (the task's human).
         horizon: k, raw steps predicted ahead (at least the model's down-sampling factor,
             so that the prediction reaches at least one new model observation).
-        replan_every: raw steps between decisions; the action is held in between. Default:
-            the model's down-sampling factor (the scores only change that often).
+        replan_every: raw steps between decisions; the action is held in between. Default
+            1: a decision every step, as Eq. 2 says (0 = the model's down-sampling factor;
+            holding an action for 10 steps moves the robot 50 units, too coarse to block
+            or lead a human: docs/planning.md has the measurements).
         vel_decay: weight of the newest step in the humans' velocity estimate.
         flat: when no action changes the objective by more than this, the robot is too far
             to influence its target and heads for the point `lead` steps ahead of it
@@ -91,7 +93,7 @@ class LFGPolicy(eqx.Module):
     objective: Any = eqx.field(static=True)
     target: str = eqx.field(static=True, default="influential")
     horizon: int = eqx.field(static=True, default=20)
-    replan_every: int = eqx.field(static=True, default=0)
+    replan_every: int = eqx.field(static=True, default=1)
     vel_decay: float = eqx.field(static=True, default=0.2)
     flat: float = eqx.field(static=True, default=0.01)
     lead: float = eqx.field(static=True, default=20.0)

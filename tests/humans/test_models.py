@@ -83,11 +83,36 @@ def test_social_rule_lets_a_nearby_agent_heading_to_a_goal_pull_the_target():
     assert int(target[0]) == 0
     still = jnp.zeros((2, 2))
     heading_right = jnp.array([[0.0, 0.0], [5.0, 0.0]])
-    wait = jnp.zeros((1,), jnp.int32)
+    wait = jnp.zeros((1, 2), jnp.int32)  # (humans, goals)
     assert int(rule.update(None, target, still, wait, s, c)[0]) == 0
     assert int(rule.update(None, target, heading_right, wait, s, c)[0]) == 1
-    # A human waiting long alone at its goal gives up on it.
-    assert int(rule.update(None, target, still, jnp.array([200]), s, c)[0]) == 1
+    # A human waiting long alone at its goal gives up on it ...
+    waited = jnp.array([[200, 0]], jnp.int32)
+    assert int(rule.update(None, target, still, waited, s, c)[0]) == 1
+    # ... and, the wait being remembered per goal, does not turn back to it next step.
+    assert int(rule.update(None, jnp.array([1]), still, waited, s, c)[0]) == 1
+
+
+def test_waiting_humans_are_patient_while_another_walks_to_their_goal():
+    from lfg.humans.task import TaskHumans
+
+    c = GameConfig.for_task(4, 2)  # three humans and the robot; a capture needs two
+    # Human 0 waits at goal 0; human 1 walks toward goal 0 from the right; human 2 and the
+    # robot stand far away.
+    s = make_state(
+        [[100.0, 100.0], [300.0, 100.0], [400.0, 400.0], [450.0, 450.0]],
+        [[100.0, 105.0], [400.0, 300.0]],
+        c,
+    )
+    for patient, grows in ((True, False), (False, True)):
+        hum = TaskHumans(patient_when_joined=patient)
+        hs = hum.init(jax.random.key(0), s, c)
+        assert hs.wait.shape == (3, 2) and int(hs.target[0]) == 0
+        hs = type(hs)(hs.target, hs.heading.at[1].set(jnp.array([-1.0, 0.0])), hs.wait, hs.follow)
+        s1 = type(s)(**{**s.__dict__, "agent_vel": s.agent_vel.at[1].set(jnp.array([-1.0, 0.0]))})
+        _, hs1 = hum.act(jax.random.key(1), hs, s1, c)
+        assert int(hs1.wait[0, 0]) == (1 if grows else 0)
+        assert int(hs1.wait[0, 1]) == 0
 
 
 def test_a_human_follows_an_agent_walking_just_ahead_in_its_direction():

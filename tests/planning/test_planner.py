@@ -30,11 +30,13 @@ def tiny_params(seed=0, downsample=2):
 
 def test_objectives_on_hand_built_scores():
     # 3 agents (robot = 2), 2 goals; rows sum to one, w[i, i] = 0.
-    w = jnp.array([
-        [0.0, 0.1, 0.6, 0.2, 0.1],
-        [0.3, 0.0, 0.1, 0.5, 0.1],
-        [0.2, 0.2, 0.0, 0.1, 0.5],
-    ])
+    w = jnp.array(
+        [
+            [0.0, 0.1, 0.6, 0.2, 0.1],
+            [0.3, 0.0, 0.1, 0.5, 0.1],
+            [0.2, 0.2, 0.0, 0.1, 0.5],
+        ]
+    )
     c = GameConfig.for_task(3, 2)
     task = TaskSpec("cooperative", jnp.asarray(1), jnp.asarray(-1))
     assert float(FollowRobot()(w, jnp.asarray(0), task, c)) == pytest.approx(0.6)
@@ -56,8 +58,9 @@ def test_constant_velocity_prediction():
     np.testing.assert_allclose(p[3, :, 0, 0], [[104, 100]] * N_ACTIONS)
     np.testing.assert_allclose(p[1, 2, 0, 1], [200, 198])
     # The robot repeats each action at 5 units a step, whatever its velocity was.
-    np.testing.assert_allclose(p[3, :, 0, 2], [[300, 300], [300, 320], [300, 280],
-                                               [280, 300], [320, 300]])
+    np.testing.assert_allclose(
+        p[3, :, 0, 2], [[300, 300], [300, 320], [300, 280], [280, 300], [320, 300]]
+    )
 
 
 def test_planner_picks_the_action_a_brute_force_loop_picks():
@@ -65,8 +68,14 @@ def test_planner_picks_the_action_a_brute_force_loop_picks():
     cell = CellSpec("adversarial", 3, 2, 4, seed=3)
     c = cell.config()
     state, task, _ = initial_conditions(cell)
-    pol = LFGPolicy(params=params, objective=FollowRobot(), target="closest", horizon=4,
-                    replan_every=1, flat=0.0)
+    pol = LFGPolicy(
+        params=params,
+        objective=FollowRobot(),
+        target="closest",
+        horizon=4,
+        replan_every=1,
+        flat=0.0,
+    )
     rs = pol.init(jax.random.key(0), state, c, task)
     humans = TaskHumans()
     hs = humans.init(jax.random.key(1), state, c)
