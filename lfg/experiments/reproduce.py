@@ -52,7 +52,7 @@ QUICK = Sizes(
     cooperative_games=16,
     table2_players=(3, 4),
     table3_goals=(1, 2),
-    table4_goals=(2, 3),
+    table4_goals=(2,),
     real_max_games=1,
 )
 
