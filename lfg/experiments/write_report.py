@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from lfg.experiments import paper
 from lfg.experiments.report import Report
 
@@ -195,8 +197,27 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
                 )
             rows.append([pol] + [_cell_text(c, pol) for c in cs] + paper_cells)
         rep.table(header, rows)
-        rep.text("Verdict: " + _verdict(cs, kind, axis))
+        rep.text("Verdict: " + _verdict(cs, kind, axis) + " " + _vs_paper(cs, kind, axis, ref))
     rep.image("fig8.png", "Fig. 8: adversarial game time against the number of players")
+
+
+def _vs_paper(cs: list[dict[str, Any]], kind: str, axis: str, ref: dict) -> str:
+    """How far our LFG numbers are from the paper's, averaged over the table's cells."""
+    key = "mean" if kind == "adversarial" else "rate"
+    parts = []
+    for pol in ("LFG_closest_pursuer", "LFG_influential_pursuer"):
+        diffs = []
+        for c in cs:
+            v = ref.get(pol, {}).get(c[axis])
+            if v is not None and pol in c["summary"]:
+                theirs = v[0] if isinstance(v, tuple) else v
+                diffs.append((c["summary"][pol][key] - theirs, theirs))
+        if diffs:
+            d = float(np.mean([x for x, _ in diffs]))
+            rel = float(np.mean([x / t for x, t in diffs if t]))
+            amount = f"{d:+.1f} steps" if kind == "adversarial" else f"{d:+.2f} success rate"
+            parts.append(f"{pol} differs from the paper by {amount} ({rel:+.0%}) on average")
+    return ("Against the paper: " + "; ".join(parts) + ".") if parts else ""
 
 
 def _verdict(cs: list[dict[str, Any]], kind: str, axis: str) -> str:
