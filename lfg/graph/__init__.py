@@ -32,12 +32,14 @@ from lfg.graph.marginals import (
     edge_marginals_numpy,
     edge_marginals_unchecked,
 )
+from lfg.graph.online import OnlineGraph
 from lfg.graph.prune import PRUNE_METHODS, prune
 from lfg.graph.sample import random_weights, random_weights_numpy
 from lfg.graph.validate import validate_leader, validate_weights
 
 __all__ = [
     "PRUNE_METHODS",
+    "OnlineGraph",
     "LeaderFollowerGraph",
     "bench_graph",
     "compare_greedy_exact",

@@ -1,0 +1,92 @@
+"""The online leader-follower graph of live games: updated every step, batched over games.
+
+    graph = OnlineGraph.start(model, goal_pos, n_agents)        # G games
+    for t in range(T):
+        graph = graph.update(agent_pos[:, t], present[:, t], alive[:, t])
+        graph.w, graph.leader, graph.goal, graph.influential    # (G, ...) arrays
+
+Each update advances the streaming leadership model (O(pairs) per game, the LSTM states
+of every (follower, candidate) pair are carried, no history is re-read) and prunes the
+new scores to the greedy maximum-likelihood graph G*, with every agent's ultimate goal
+and the most influential leader, all in one jitted call.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from lfg.errors import LfgError
+from lfg.graph.greedy import prune_greedy_unchecked
+from lfg.graph.inference import most_influential_leader_unchecked, ultimate_goal_unchecked
+
+
+class OnlineGraph(eqx.Module):
+    """The graphs of G live games after the latest step.
+
+    Attributes:
+        params: the leadership model's `ModelParams`.
+        stream: the model's `StreamState` (LSTM states of every pair of every game).
+        w: (G, A, A + M) current scores. leader: (G, A) int32 greedy G* leader columns.
+        goal: (G, A) int32 ultimate goal of every agent (goal index, -1 if none).
+        influential: (G,) int32 the agent with the most transitive followers (-1: none).
+        steps: number of updates so far.
+    """
+
+    params: Any
+    stream: Any
+    w: jax.Array
+    leader: jax.Array
+    goal: jax.Array
+    influential: jax.Array
+    steps: jax.Array
+
+    @classmethod
+    def start(cls, model: Any, goal_pos: Any, n_agents: int) -> OnlineGraph:
+        """Empty graphs for G games: goal_pos (G, M, 2); `model` a `LeadershipModel`."""
+        if not hasattr(model, "init_stream"):
+            raise LfgError("model", f"expected a LeadershipModel, got {type(model).__name__}")
+        stream = model.init_stream(goal_pos, n_agents)
+        g, m = stream.goal_pos.shape[:2]
+        a = n_agents
+        none = jnp.full((g, a), -1, jnp.int32)
+        return cls(
+            params=model.params,
+            stream=stream,
+            w=jnp.zeros((g, a, a + m)),
+            leader=none,
+            goal=none,
+            influential=jnp.full((g,), -1, jnp.int32),
+            steps=jnp.zeros((), jnp.int32),
+        )
+
+    def update(self, agent_pos: Any, agent_present: Any = None, goal_alive: Any = None):
+        """Consume one raw step of every game: agent_pos (G, A, 2), agent_present (G, A)
+        bool (default all), goal_alive (G, M) bool (default all). Returns the new graph."""
+        pos = jnp.asarray(agent_pos, jnp.float32)
+        g, a = self.leader.shape
+        m = self.w.shape[-1] - a
+        if pos.shape != (g, a, 2):
+            raise LfgError("agent_pos", f"expected shape {(g, a, 2)}, got {tuple(pos.shape)}")
+        present = jnp.ones((g, a), bool) if agent_present is None else jnp.asarray(agent_present)
+        alive = jnp.ones((g, m), bool) if goal_alive is None else jnp.asarray(goal_alive)
+        if present.shape != (g, a):
+            raise LfgError("agent_present", f"expected shape {(g, a)}, got {present.shape}")
+        if alive.shape != (g, m):
+            raise LfgError("goal_alive", f"expected shape {(g, m)}, got {alive.shape}")
+        return _update(self, pos, present.astype(bool), alive.astype(bool))
+
+
+@eqx.filter_jit
+def _update(graph: OnlineGraph, pos, present, alive) -> OnlineGraph:
+    from lfg.model import streaming
+
+    stream, w = streaming.step(graph.params, graph.stream, pos, present, alive)
+    a = pos.shape[1]
+    leader = prune_greedy_unchecked(w)
+    goal = ultimate_goal_unchecked(leader, a)
+    best = most_influential_leader_unchecked(leader, a, w=w)
+    return OnlineGraph(graph.params, stream, w, leader, goal, best, graph.steps + 1)
