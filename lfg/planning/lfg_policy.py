@@ -117,6 +117,14 @@ class LFGPolicy(eqx.Module):
             raise LfgError("config", "the LFG planner needs a robot in the game (has_robot)")
         if state.t.ndim != 1:
             raise LfgError("state", "the LFG planner takes a batch-last state with one batch axis")
+        if self.target == "task" and not isinstance(task.target_human, jax.core.Tracer):
+            th = jnp.asarray(task.target_human)
+            if bool(((th < 0) | (th >= config.n_humans)).any()):
+                raise LfgError(
+                    "target_human",
+                    f"the task's human must exist: allowed 0..{config.n_humans - 1}, got "
+                    f"{sorted(set(th.ravel().tolist()))}",
+                )
         g = state.t.shape[0]
         goal_pos = jnp.moveaxis(state.goal_pos, -1, 0)
         stream = streaming.init_stream(self.params, goal_pos, config.n_agents)

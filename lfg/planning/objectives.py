@@ -9,10 +9,12 @@ human the policy currently targets, task: the `TaskSpec` (g*, a given human), co
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 
+from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.planning.task import TaskSpec
 
@@ -33,6 +35,12 @@ class FollowRobot:
         return score(w, target, config.robot_index)
 
 
+def _check_column(name: str, i: int, n: int, what: str) -> None:
+    """Indices must exist in the game (checked when the planner is traced)."""
+    if not isinstance(i, int) or not 0 <= i < n:
+        raise LfgError(name, f"{what} {i!r} does not exist; allowed 0..{n - 1}")
+
+
 @dataclass(frozen=True)
 class MakeFollow:
     """Eq. 3: maximise w_{j, i} (agent `follower` follows agent `leader`)."""
@@ -41,6 +49,8 @@ class MakeFollow:
     leader: int
 
     def __call__(self, w, target, task, config):
+        _check_column("follower", self.follower, config.n_agents, "agent")
+        _check_column("leader", self.leader, config.n_agents, "agent")
         return w[..., self.follower, self.leader]
 
 
@@ -52,6 +62,8 @@ class RemoveEdge:
     leader: int
 
     def __call__(self, w, target, task, config):
+        _check_column("follower", self.follower, config.n_agents, "agent")
+        _check_column("leader", self.leader, config.n_entities, "agent or goal column")
         return -w[..., self.follower, self.leader]
 
 
@@ -76,4 +88,16 @@ class LeadToGoal:
 OBJECTIVES = {
     "follow_robot": FollowRobot,
     "lead_to_goal": LeadToGoal,
+    "make_follow": MakeFollow,
+    "remove_edge": RemoveEdge,
 }
+
+
+def make_objective(name: str, **settings: Any) -> Any:
+    """The objective called `name` (see `OBJECTIVES`) with its settings."""
+    if name not in OBJECTIVES:
+        raise LfgError("objective", f"unknown objective {name!r}; allowed {sorted(OBJECTIVES)}")
+    try:
+        return OBJECTIVES[name](**settings)
+    except TypeError as e:
+        raise LfgError("objective", f"bad settings for {name!r}: {e}") from None

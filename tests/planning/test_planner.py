@@ -125,3 +125,26 @@ def test_planner_runs_jitted_in_a_game_and_errors_are_clear():
     assert ((acts >= -1) & (acts < 5)).all() and int(tr.final.t.max()) <= 30
     with pytest.raises(LfgError, match="robot"):
         pol.init(None, state, GameConfig(n_humans=2, n_goals=2), task)
+
+
+def test_bad_objectives_and_targets_are_clear_errors():
+    import jax.numpy as jnp
+
+    from lfg.planning.objectives import MakeFollow, RemoveEdge, make_objective
+    from lfg.planning.task import TaskSpec
+
+    with pytest.raises(LfgError, match="allowed"):
+        make_objective("win_everything")
+    with pytest.raises(LfgError, match="bad settings"):
+        make_objective("make_follow", follower=1)
+    assert make_objective("remove_edge", follower=0, leader=1) == RemoveEdge(0, 1)
+    c = GameConfig.for_task(3, 2)
+    w = jnp.full((4, 3, 5), 0.25)
+    with pytest.raises(LfgError, match="does not exist; allowed 0..2"):
+        MakeFollow(follower=0, leader=7)(w, None, None, c)
+    assert float(MakeFollow(follower=0, leader=1)(w, None, None, c)[0]) == 0.25
+    params = tiny_params(downsample=5)
+    state, _, _ = initial_conditions(CellSpec("adversarial", 3, 2, 2, seed=0))
+    bad = TaskSpec("edge", jnp.full((2,), -1, jnp.int32), jnp.array([0, 5], jnp.int32))
+    with pytest.raises(LfgError, match="target_human"):
+        make_policy("LFG_edge", "edge", params).init(None, state, c, bad)
