@@ -119,3 +119,97 @@ def step(
     )
     new = eqx.tree_at(lambda s: s.t, new, state.t + 1)
     return new, new.w
+
+
+def _rows(x, lead, cols):
+    """Sub-pairs (lead, then candidate columns) of a pair field shaped (NG, A, C, ...)."""
+    return x[:, lead][:, :, cols]
+
+
+def _observe_variants(
+    params: ModelParams,
+    state: StreamState,
+    agent_pos: Array,
+    agent_present: Array,
+    goal_alive: Array,
+    agent: int,
+    n_variants: int,
+) -> StreamState:
+    """`_observe` for N variants of G games that differ only in `agent`'s position.
+
+    Games are stacked variant-major (N * G rows). The pairs that involve neither `agent`
+    as follower nor as candidate see the same inputs in every variant, so their LSTMs are
+    advanced once (on variant 0) and shared; only `agent`'s pairs run N times.
+    """
+    cfg = params.config
+    n_all, n_a = agent_pos.shape[:2]
+    n_g = n_all // n_variants
+    pos = jnp.where(agent_present[..., None], agent_pos, 0.0).astype(jnp.float32)
+    prev = jnp.where(state.prev_present[..., None], state.prev_pos, pos)
+    followers = jnp.broadcast_to(jnp.arange(n_a), (n_all, n_a))
+    pairs = build_pairs(
+        cfg.features, cfg.downsample, pos, prev, agent_present, state.goal_pos, goal_alive,
+        followers,
+    )  # fmt: skip
+    # Shared rows: every pair of variant 0.
+    head = jax.tree.map(lambda x: x[:n_g], (state.lstm, pairs))
+    lstm0, logit0 = step_logits(params, *head)
+    tile = lambda x: jnp.broadcast_to(x, (n_variants,) + x.shape).reshape((n_all,) + x.shape[1:])  # noqa: E731
+    lstm = jax.tree.map(tile, lstm0)
+    logits = tile(logit0)
+    # `agent` as follower: all its candidates, every variant.
+    me = slice(agent, agent + 1)
+    sub_pairs = jax.tree.map(lambda x: x[:, me], pairs)
+    sub_state = jax.tree.map(lambda x: x[:, me], state.lstm)
+    new_me, logit_me = step_logits(params, sub_state, sub_pairs)
+    lstm = jax.tree.map(lambda full, part: full.at[:, me].set(part), lstm, new_me)
+    logits = logits.at[:, me].set(logit_me)
+    # `agent` as the P-P candidate of every other follower i (column agent - (agent < i)).
+    others = jnp.array([i for i in range(n_a) if i != agent], jnp.int32)
+    cols = jnp.array([agent - (agent > i) for i in range(n_a) if i != agent], jnp.int32)
+    if len(cols):
+        take = lambda x: x[:, others, cols][:, :, None]  # noqa: E731
+        cand_pairs = type(pairs)(
+            x_pp=take(pairs.x_pp), m_pp=take(pairs.m_pp),
+            x_pe=pairs.x_pe[:, others, :0], m_pe=pairs.m_pe[:, others, :0],
+        )  # fmt: skip
+        cand_state = LSTMState(
+            take(state.lstm.h_pp), take(state.lstm.c_pp),
+            state.lstm.h_pe[:, others, :0], state.lstm.c_pe[:, others, :0],
+        )  # fmt: skip
+        new_c, logit_c = step_logits(params, cand_state, cand_pairs)
+        lstm = LSTMState(
+            lstm.h_pp.at[:, others, cols].set(new_c.h_pp[:, :, 0]),
+            lstm.c_pp.at[:, others, cols].set(new_c.c_pp[:, :, 0]),
+            lstm.h_pe,
+            lstm.c_pe,
+        )
+        logits = logits.at[:, others, cols].set(logit_c[:, :, 0])
+    w = full_scores(masked_softmax(logits, candidate_mask(pairs)), n_a, state.goal_pos.shape[1])
+    return StreamState(lstm, pos, agent_present, state.goal_pos, w, state.t)
+
+
+def step_variants(
+    params: ModelParams,
+    state: StreamState,
+    agent_pos: Array,
+    agent_present: Array,
+    goal_alive: Array,
+    agent: int,
+    n_variants: int,
+) -> tuple[StreamState, Array]:
+    """`step` for N variants of G games (stacked variant-major, N * G rows) that differ
+    only in the position of agent `agent`: the pairs not involving it are computed once.
+    Same result as `step` on the stacked batch (tested); call it inside a jitted function.
+    """
+    due = state.t % params.config.downsample == 0
+    new = jax.lax.cond(
+        due,
+        lambda s: _observe_variants(
+            params, s, agent_pos, agent_present, goal_alive, agent, n_variants
+        ),
+        lambda s: s,
+        state,
+    )
+    new = eqx.tree_at(lambda s: s.t, new, state.t + 1)
+    return new, new.w

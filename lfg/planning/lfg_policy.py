@@ -179,8 +179,15 @@ class LFGPolicy(eqx.Module):
         alive_t = tile(alive)
 
         def one(stream, p):
-            return streaming.step(
-                self.params, stream, p.reshape(N_ACTIONS * g, a, 2), present, alive_t
+            # Only the robot's pairs depend on the action: the rest are advanced once.
+            return streaming.step_variants(
+                self.params,
+                stream,
+                p.reshape(N_ACTIONS * g, a, 2),
+                present,
+                alive_t,
+                config.robot_index,
+                N_ACTIONS,
             )
 
         stream, ws = jax.lax.scan(one, stream, future)
