@@ -84,3 +84,32 @@ def test_every_policy_of_a_cell_starts_from_the_same_games():
     for o in out.values():
         assert o.game_time.shape == (6,) and (o.game_time <= 1000).all()
         assert ((o.captured >= 0) | ~o.success).all()
+
+
+def test_a_user_policy_in_a_few_lines_plays_in_an_experiment():
+    from dataclasses import dataclass
+
+    import jax.numpy as jnp
+
+    from lfg.experiments.tasks import CellSpec, run_cell
+    from lfg.planning.motion import move_toward
+
+    @dataclass(frozen=True)
+    class ToCentre:  # the docs/planning.md example
+        def init(self, key, state, config, task):
+            return ()
+
+        def act(self, key, rstate, state, config):
+            r = config.robot_index
+            centre = jnp.full_like(state.agent_pos[r], config.canvas / 2)
+            return move_toward(state.agent_pos[r], centre, config.robot_speed), rstate
+
+    cell = CellSpec("adversarial", 3, 2, 2, seed=0, max_steps=200)
+    out = run_cell(cell, {"centre": ToCentre()}, keep_trajectories=True)["centre"]
+    robot = np.asarray(out.trajectory.agent_pos)[:, 2]  # (R, 2, G)
+    for g, n in enumerate(np.asarray(out.trajectory.length)):
+        gap = np.abs(robot[:n, :, g] - 250.0)  # (n, 2)
+        l1 = gap.sum(axis=1)
+        assert (np.diff(l1) <= 1e-4).all()  # always closing in on the centre
+        if n > 100:  # 100 steps of 5 units cross any 500 x 500 canvas
+            assert gap[-1].max() <= 2.5
