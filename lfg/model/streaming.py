@@ -23,7 +23,7 @@ from lfg.model.network import (
     step_logits,
     zero_lstm_state,
 )
-from lfg.model.preprocess import build_pairs, full_scores
+from lfg.model.preprocess import PairInputs, build_pairs, full_scores
 
 
 class StreamState(eqx.Module):
@@ -61,6 +61,32 @@ def init_stream(params: ModelParams, goal_pos: Array, n_agents: int) -> StreamSt
     )
 
 
+def _all_pairs(
+    params: ModelParams,
+    state: StreamState,
+    agent_pos: Array,
+    agent_present: Array,
+    goal_alive: Array,
+) -> tuple[Array, PairInputs]:
+    """(positions with absent agents at 0, features of every pair) for one observation."""
+    cfg = params.config
+    n_g, n_a = agent_pos.shape[:2]
+    pos = jnp.where(agent_present[..., None], agent_pos, 0.0).astype(jnp.float32)
+    prev = jnp.where(state.prev_present[..., None], state.prev_pos, pos)
+    followers = jnp.broadcast_to(jnp.arange(n_a), (n_g, n_a))
+    pairs = build_pairs(
+        cfg.features, cfg.downsample, pos, prev, agent_present, state.goal_pos, goal_alive,
+        followers,
+    )  # fmt: skip
+    return pos, pairs
+
+
+def _finish(state: StreamState, pos, agent_present, pairs, lstm, logits) -> StreamState:
+    n_a = pos.shape[1]
+    w = full_scores(masked_softmax(logits, candidate_mask(pairs)), n_a, state.goal_pos.shape[1])
+    return StreamState(lstm, pos, agent_present, state.goal_pos, w, state.t)
+
+
 def _observe(
     params: ModelParams,
     state: StreamState,
@@ -68,24 +94,17 @@ def _observe(
     agent_present: Array,
     goal_alive: Array,
 ) -> StreamState:
-    cfg = params.config
-    n_g, n_a = agent_pos.shape[:2]
-    pos = jnp.where(agent_present[..., None], agent_pos, 0.0).astype(jnp.float32)
-    prev = jnp.where(state.prev_present[..., None], state.prev_pos, pos)
-    followers = jnp.broadcast_to(jnp.arange(n_a), (n_g, n_a))
-    pairs = build_pairs(
-        cfg.features,
-        cfg.downsample,
-        pos,
-        prev,
-        agent_present,
-        state.goal_pos,
-        goal_alive,
-        followers,
-    )
+    pos, pairs = _all_pairs(params, state, agent_pos, agent_present, goal_alive)
     lstm, logits = step_logits(params, state.lstm, pairs)
-    w = full_scores(masked_softmax(logits, candidate_mask(pairs)), n_a, state.goal_pos.shape[1])
-    return StreamState(lstm, pos, agent_present, state.goal_pos, w, state.t)
+    return _finish(state, pos, agent_present, pairs, lstm, logits)
+
+
+def _when_due(params: ModelParams, state: StreamState, observe_fn) -> tuple[StreamState, Array]:
+    """Run `observe_fn` on every `downsample`-th raw step, then count the step."""
+    due = state.t % params.config.downsample == 0
+    new = jax.lax.cond(due, observe_fn, lambda s: s, state)
+    new = eqx.tree_at(lambda s: s.t, new, state.t + 1)
+    return new, new.w
 
 
 @eqx.filter_jit
@@ -110,15 +129,9 @@ def step(
     goal_alive: Array,
 ) -> tuple[StreamState, Array]:
     """Consume one raw game step; the LSTMs advance on every `downsample`-th call."""
-    due = state.t % params.config.downsample == 0
-    new = jax.lax.cond(
-        due,
-        lambda s: _observe(params, s, agent_pos, agent_present, goal_alive),
-        lambda s: s,
-        state,
+    return _when_due(
+        params, state, lambda s: _observe(params, s, agent_pos, agent_present, goal_alive)
     )
-    new = eqx.tree_at(lambda s: s.t, new, state.t + 1)
-    return new, new.w
 
 
 def _rows(x, lead, cols):
@@ -141,16 +154,9 @@ def _observe_variants(
     as follower nor as candidate see the same inputs in every variant, so their LSTMs are
     advanced once (on variant 0) and shared; only `agent`'s pairs run N times.
     """
-    cfg = params.config
     n_all, n_a = agent_pos.shape[:2]
     n_g = n_all // n_variants
-    pos = jnp.where(agent_present[..., None], agent_pos, 0.0).astype(jnp.float32)
-    prev = jnp.where(state.prev_present[..., None], state.prev_pos, pos)
-    followers = jnp.broadcast_to(jnp.arange(n_a), (n_all, n_a))
-    pairs = build_pairs(
-        cfg.features, cfg.downsample, pos, prev, agent_present, state.goal_pos, goal_alive,
-        followers,
-    )  # fmt: skip
+    pos, pairs = _all_pairs(params, state, agent_pos, agent_present, goal_alive)
     # Shared rows: every pair of variant 0.
     head = jax.tree.map(lambda x: x[:n_g], (state.lstm, pairs))
     lstm0, logit0 = step_logits(params, *head)
@@ -185,8 +191,7 @@ def _observe_variants(
             lstm.c_pe,
         )
         logits = logits.at[:, others, cols].set(logit_c[:, :, 0])
-    w = full_scores(masked_softmax(logits, candidate_mask(pairs)), n_a, state.goal_pos.shape[1])
-    return StreamState(lstm, pos, agent_present, state.goal_pos, w, state.t)
+    return _finish(state, pos, agent_present, pairs, lstm, logits)
 
 
 def step_variants(
@@ -202,14 +207,10 @@ def step_variants(
     only in the position of agent `agent`: the pairs not involving it are computed once.
     Same result as `step` on the stacked batch (tested); call it inside a jitted function.
     """
-    due = state.t % params.config.downsample == 0
-    new = jax.lax.cond(
-        due,
+    return _when_due(
+        params,
+        state,
         lambda s: _observe_variants(
             params, s, agent_pos, agent_present, goal_alive, agent, n_variants
         ),
-        lambda s: s,
-        state,
     )
-    new = eqx.tree_at(lambda s: s.t, new, state.t + 1)
-    return new, new.w
