@@ -134,11 +134,6 @@ def step(
     )
 
 
-def _rows(x, lead, cols):
-    """Sub-pairs (lead, then candidate columns) of a pair field shaped (NG, A, C, ...)."""
-    return x[:, lead][:, :, cols]
-
-
 def _observe_variants(
     params: ModelParams,
     state: StreamState,
@@ -170,7 +165,7 @@ def _observe_variants(
     new_me, logit_me = step_logits(params, sub_state, sub_pairs)
     lstm = jax.tree.map(lambda full, part: full.at[:, me].set(part), lstm, new_me)
     logits = logits.at[:, me].set(logit_me)
-    # `agent` as the P-P candidate of every other follower i (column agent - (agent < i)).
+    # `agent` as the P-P candidate of every other follower i (column agent - (agent > i)).
     others = jnp.array([i for i in range(n_a) if i != agent], jnp.int32)
     cols = jnp.array([agent - (agent > i) for i in range(n_a) if i != agent], jnp.int32)
     if len(cols):

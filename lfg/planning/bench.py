@@ -7,14 +7,10 @@ from typing import Any
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 
 from lfg.errors import LfgError
-from lfg.game.config import GameConfig
-from lfg.game.core import N_ACTIONS, reset_batch
-from lfg.planning.lfg_policy import LFGPolicy
-from lfg.planning.objectives import FollowRobot, LeadToGoal
-from lfg.planning.task import TaskSpec
+from lfg.game.core import N_ACTIONS
+from lfg.planning.lfg_policy import lfg_pursuer
 
 
 def bench_plan(
@@ -43,15 +39,13 @@ def bench_plan(
             raise LfgError(name, f"must be an integer >= {lo}, got {v!r}")
     if kind not in ("adversarial", "cooperative"):
         raise LfgError("kind", f"must be 'adversarial' or 'cooperative', got {kind!r}")
-    params = getattr(model, "params", model)
-    config = GameConfig.for_task(n_players, n_goals)
-    objective = LeadToGoal() if kind == "cooperative" else FollowRobot()
-    policy = LFGPolicy(params=params, objective=objective, target=target, horizon=horizon)
-    k_reset, k_goal, k_act = jax.random.split(jax.random.key(seed), 3)
-    state = reset_batch(k_reset, config, batch_games)
-    none = jnp.full((batch_games,), -1, jnp.int32)
-    g_star = jax.random.randint(k_goal, (batch_games,), 0, n_goals, dtype=jnp.int32)
-    task = TaskSpec(kind, g_star if kind == "cooperative" else none, none)
+    policy = lfg_pursuer(model, target, kind, horizon=horizon)
+    from lfg.experiments.tasks import CellSpec, initial_conditions
+
+    # The games and task of an experiment cell with these sizes (g* uniform per game).
+    cell = CellSpec(kind, n_players, n_goals, batch_games, seed)
+    config = cell.config()
+    state, task, k_act = initial_conditions(cell)
     rs = policy.init(k_act, state, config, task)
 
     # state.t stays 0, so every call plans (t % replan_every == 0).

@@ -140,13 +140,11 @@ class LFGPolicy(eqx.Module):
 
     def choose_target(self, w: jax.Array, state: GameState, config: GameConfig, task: TaskSpec):
         """(G,) int32 the human to influence."""
-        h, r = config.n_humans, config.robot_index
+        r = config.robot_index
         if self.target == "task":
             return jnp.maximum(task.target_human, 0)
-        pos = batch_first_positions(state)
         if self.target == "closest":
-            d = jnp.linalg.norm(pos[:, :h] - pos[:, r : r + 1], axis=-1)
-            return jnp.argmin(d, axis=-1).astype(jnp.int32)
+            return self.choose_target_closest(state, config)
         leader = prune_greedy_unchecked(w)
         exclude = jnp.zeros(w.shape[:-1], bool).at[..., r].set(True)
         # Cooperative: ignore humans already bound for g* (paper Fig. 6d).
