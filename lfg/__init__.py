@@ -1,6 +1,6 @@
 """lfg: leader-follower graphs for understanding and influencing human(-robot) teams.
 
-Implements "Influencing Leading and Following in Human-Robot Teams" (Kwon, Li, Losey,
+Implements "Influencing Leading and Following in Human-Robot Teams" (Kwon, Li, Bucquet,
 Sadigh): a pursuit-evasion game, simulated humans, a scalable pairwise leadership-score
 model, the leader-follower graph, and robot influence planning.
 """

@@ -21,6 +21,11 @@ def add_parser(sub) -> None:
     g.add_argument("--goals", type=int, default=2, help="goals when simulating")
     g.add_argument("--games", type=int, default=200, help="games when simulating")
     g.add_argument("--seed", type=int, default=1)
+    g.add_argument(
+        "--humans",
+        default="default",
+        help="human-model preset or FILE.json of the simulated games (default: default)",
+    )
     g.add_argument("--method", default="greedy", help="greedy or exact")
     g.add_argument("--stride", type=int, default=5, help="evaluate every k-th timestep")
     g.add_argument("--json", action="store_true")
@@ -61,8 +66,14 @@ def run_graph(args: argparse.Namespace) -> int:
         ds = read_dataset(args.dataset)
     else:
         from lfg.data.simulate import simulate_dataset
+        from lfg.game.config import GameConfig
+        from lfg.humans.presets import load_humans
 
-        ds = simulate_dataset(args.players, args.goals, args.games, args.seed)
+        preset = load_humans(args.humans)
+        config = preset.game(GameConfig(n_humans=args.players, n_goals=args.goals))
+        ds = simulate_dataset(
+            args.players, args.goals, args.games, args.seed, config=config, humans=preset.assigned()
+        )
     res = evaluate_graph(ds, scorers, method=args.method, stride=args.stride)
     if args.json:
         print(json.dumps(res, indent=1, default=float))

@@ -20,6 +20,7 @@ COMMANDS = (
     "importers",
     "serve",
     "export",
+    "fit",
 )
 
 

@@ -26,20 +26,37 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--eth-ucy", default=None, help="folder of ETH/UCY scenes")
     p.add_argument(
+        "--humans",
+        default="default",
+        help="human-model preset (default, paper-literal, v1) or FILE.json",
+    )
+    p.add_argument(
+        "--cells",
+        default=None,
+        help="play only these table cells, e.g. adversarial:4:2,cooperative:4:3 "
+        "(implies --only tables unless --only is given)",
+    )
+    p.add_argument("--games", type=int, default=None, help="games per table cell")
+    p.add_argument(
         "--only",
         default=None,
-        help="comma-separated sections: training,table1,real,fig7,tables,animations",
+        help="comma-separated sections: training,table1,real,fig7,tables,ablations,claims,"
+        "sensitivity,animations (default: all but sensitivity)",
     )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from lfg.errors import LfgError
-    from lfg.experiments.reproduce import SECTIONS, ReproduceConfig, reproduce
+    from lfg.experiments.reproduce import DEFAULT_SECTIONS, ReproduceConfig, reproduce
 
     if args.horizon < 1:
         raise LfgError("horizon", f"k must be >= 1, got {args.horizon}")
-    only = tuple(args.only.split(",")) if args.only else SECTIONS
+    cells = tuple(c for c in args.cells.split(",") if c) if args.cells else None
+    if args.only:
+        only = tuple(args.only.split(","))
+    else:
+        only = ("tables",) if cells else DEFAULT_SECTIONS
     cfg = ReproduceConfig(
         out=Path(args.out),
         quick=args.quick,
@@ -50,6 +67,9 @@ def run(args: argparse.Namespace) -> int:
         horizon=args.horizon,
         seed=args.seed,
         eth_ucy=Path(args.eth_ucy) if args.eth_ucy else None,
+        humans=args.humans,
+        cells=cells,
+        games=args.games,
     )
     res = reproduce(cfg, only)
     print(

@@ -31,6 +31,11 @@ def add_parser(sub) -> None:
     p.add_argument("--goals", type=int, default=2, help="goals per game")
     p.add_argument("--sim-humans", type=int, default=0, help="simulated humans per game")
     p.add_argument("--sim-model", default="assigned", help="simulated humans: assigned, task")
+    p.add_argument(
+        "--humans",
+        default="default",
+        help="human-model preset (default, paper-literal, v1) or FILE.json for simulated humans",
+    )
     p.add_argument("--robot", default=None, help="robot policy (random, stay, ...); none if unset")
     p.add_argument("--max-steps", type=int, default=1000, help="game time limit in steps")
     p.add_argument(
@@ -67,6 +72,7 @@ def build_settings(args: argparse.Namespace):
         people=args.team_size,
         sim_humans=args.sim_humans,
         sim_model=args.sim_model,
+        humans=args.humans,
         robot=args.robot,
         n_goals=args.goals,
         max_steps=args.max_steps,

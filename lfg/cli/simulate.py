@@ -16,7 +16,16 @@ def add_parser(sub) -> None:
     p.add_argument("--games", type=int, required=True, help="number of games (>= 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", required=True, help="output .parquet path")
-    p.add_argument("--noise", default="none", help="action noise: none, epsilon, boltzmann")
+    p.add_argument(
+        "--humans",
+        default="default",
+        help="human-model preset (default, paper-literal, v1) or FILE.json: field, noise, body",
+    )
+    p.add_argument(
+        "--noise",
+        default=None,
+        help="action noise: none, epsilon, boltzmann (default: the preset's)",
+    )
     p.add_argument("--noise-level", type=float, default=0.0, help="epsilon or temperature")
     p.add_argument(
         "--balance",
@@ -38,19 +47,26 @@ def check_out(path: str, suffix: str) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from lfg.data.parquet import write_dataset
     from lfg.data.simulate import simulate_dataset
     from lfg.game.config import GameConfig
-    from lfg.humans.assigned import AssignedLeaderHumans
     from lfg.humans.noise import NoiseConfig
+    from lfg.humans.presets import load_humans
 
     out = check_out(args.out, ".parquet")
-    humans = AssignedLeaderHumans(noise=NoiseConfig(args.noise, args.noise_level))
+    preset = load_humans(args.humans)
+    humans = preset.assigned()
+    if args.noise is not None:
+        humans = replace(humans, noise=NoiseConfig(args.noise, args.noise_level))
     if args.players < 1:
         raise LfgError("players", f"must be >= 1, got {args.players}")
     if args.goals < 1:
         raise LfgError("goals", f"must be >= 1, got {args.goals}")
-    config = GameConfig(n_humans=args.players, n_goals=args.goals, max_steps=args.max_steps)
+    config = preset.game(
+        GameConfig(n_humans=args.players, n_goals=args.goals, max_steps=args.max_steps)
+    )
     balanced = {"auto": None, "yes": True, "no": False}[args.balance]
     t0 = time.perf_counter()
     ds = simulate_dataset(

@@ -142,6 +142,7 @@ def simulate_dataset(
             "model": type(humans).__name__,
             "field": vars(humans.field),
             "noise": vars(humans.noise),
+            "make_way": humans.make_way,
         },
     }
     parts = []

@@ -9,7 +9,7 @@ from tqdm.auto import tqdm
 
 from lfg.errors import LfgError
 
-BACKENDS = ("local", "ray")
+BACKENDS = ("local", "process", "ray")
 
 
 class LocalBackend:
@@ -22,6 +22,42 @@ class LocalBackend:
 
     def close(self) -> None:
         pass
+
+
+class ProcessBackend:
+    """Runs jobs in `workers` fresh Python processes of this machine (spawned, not forked:
+    JAX is multithreaded). Jobs are pure functions of their arguments, so the results are
+    the local backend's; with one core per process, two processes use both of this
+    project's cores (docs/reproduction.md has the timings)."""
+
+    name = "process"
+
+    def __init__(self, workers: int | None = None) -> None:
+        import os
+
+        self.workers = workers or max(1, min(2, os.cpu_count() or 1))
+        self._pool = None
+
+    def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str = "") -> list[Any]:
+        if self.workers == 1 or len(jobs) <= 1:
+            return LocalBackend().map(fn, jobs, desc)
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+        futures = {self._pool.submit(fn, *job): i for i, job in enumerate(jobs)}
+        out: list[Any] = [None] * len(jobs)
+        with tqdm(total=len(jobs), desc=desc, unit="job", leave=False) as bar:
+            for f in as_completed(futures):
+                out[futures[f]] = f.result()
+                bar.update(1)
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
 
 class RayBackend:
@@ -64,9 +100,13 @@ class RayBackend:
             self._ray.shutdown()
 
 
-def make_backend(name: str, address: str | None = None) -> LocalBackend | RayBackend:
+def make_backend(
+    name: str, address: str | None = None
+) -> LocalBackend | ProcessBackend | RayBackend:
     if name == "local":
         return LocalBackend()
+    if name == "process":
+        return ProcessBackend()
     if name == "ray":
         return RayBackend(address)
     raise LfgError("backend", f"unknown backend {name!r}; allowed {list(BACKENDS)}")

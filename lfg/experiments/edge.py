@@ -18,8 +18,7 @@ from lfg.data.simulate import trajectory_to_dataset
 from lfg.game.config import GameConfig
 from lfg.game.core import reset_batch
 from lfg.game.rollout import play
-from lfg.humans.targets import FixedTarget
-from lfg.humans.task import TaskHumans
+from lfg.humans.presets import HumanPreset, edge_humans, load_humans
 from lfg.planning.task import TaskSpec
 
 
@@ -55,12 +54,17 @@ def run_edge_task(
     steps: int = 1000,
     n_goals: int = 2,
     window: int = 50,
+    humans: HumanPreset | None = None,
 ) -> dict[str, EdgeResult]:
-    """Play each policy on the same `n_tasks` games; score every step with `model`."""
-    config = edge_config(n_goals, steps)
+    """Play each policy on the same `n_tasks` games; score every step with `model`.
+
+    humans: the preset whose human (with a fixed goal) plays; None: `default`.
+    """
+    preset = load_humans(humans)
+    config = preset.game(edge_config(n_goals, steps))
     k_reset, k_play = jax.random.split(jax.random.key(seed))
     state = reset_batch(k_reset, config, n_tasks)
-    humans = TaskHumans(target_rule=FixedTarget())
+    humans = edge_humans(preset)
     task = TaskSpec("edge", jnp.full((n_tasks,), -1, jnp.int32), jnp.zeros((n_tasks,), jnp.int32))
     out = {}
     for name, policy in policies.items():

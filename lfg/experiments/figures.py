@@ -97,6 +97,44 @@ def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
     return _save(fig, path)
 
 
+def plot_sensitivity(r: dict[str, Any], path: Path) -> Path:
+    """Each policy's result (rows: adversarial time, cooperative success, edge w_ir) against
+    each swept human setting (columns)."""
+    sweeps = r["sweeps"]
+    fig, axes = plt.subplots(3, len(sweeps), figsize=(2.6 * len(sweeps), 7), squeeze=False)
+    for col, sw in enumerate(sweeps):
+        xs = [pt["value"] for pt in sw["points"]]
+        series: dict[tuple[int, str], list[float]] = {}
+        for pt in sw["points"]:
+            for c in pt["cells"].values():
+                row = 0 if c["kind"] == "adversarial" else 1
+                key = "game_time" if row == 0 else "success"
+                for pol, v in c["raw"].items():
+                    series.setdefault((row, pol), []).append(float(np.mean(v[key])))
+            for pol, w in pt["edge"].items():
+                series.setdefault((2, pol), []).append(float(np.mean(w)))
+        for (row, pol), ys in series.items():
+            n_cells = len(ys) // len(xs)
+            ys = np.asarray(ys).reshape(len(xs), n_cells).mean(axis=1)
+            axes[row, col].plot(xs, ys, marker="o", label=pol)
+        for row in range(3):
+            ax = axes[row, col]
+            if sw["default"] is not None:
+                ax.axvline(sw["default"], color="grey", ls=":", lw=1)
+            ax.tick_params(labelsize=7)
+        axes[2, col].set_xlabel(sw["name"], fontsize=8)
+    for row, label in enumerate(("adversarial game time", "cooperative success", "edge w_{i,r}")):
+        axes[row, 0].set_ylabel(label, fontsize=8)
+    handles, labels = [], []
+    for row in range(3):
+        h, lab = axes[row, 0].get_legend_handles_labels()
+        handles += h
+        labels += lab
+    fig.legend(handles, labels, loc="upper center", ncol=4, fontsize=7)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    return _save(fig, path)
+
+
 def animate_task(
     model_path: str,
     kind: str,
@@ -106,6 +144,7 @@ def animate_task(
     path: Path,
     horizon: int = 20,
     max_steps: int = 1000,
+    humans: Any = None,
 ) -> Path:
     """One game of the LFG_influential_pursuer robot, drawn with the graph's edges."""
     from lfg.data.simulate import trajectory_to_dataset
@@ -118,7 +157,7 @@ def animate_task(
     model = load_model(model_path)
     cell = CellSpec(kind, n, m, 1, seed, max_steps)
     pol = make_policy("LFG_influential_pursuer", kind, model, horizon=horizon)
-    out = run_cell(cell, {"lfg": pol}, keep_trajectories=True)["lfg"]
+    out = run_cell(cell, {"lfg": pol}, humans=humans, keep_trajectories=True)["lfg"]
     tr = out.trajectory
     ds = trajectory_to_dataset(tr, tr.final.goal_pos, cell.config(), np.arange(1), {})
     w = model.scores(ds)[0]  # (T, A, A + M)

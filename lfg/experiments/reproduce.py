@@ -21,7 +21,19 @@ from lfg.errors import LfgError
 from lfg.experiments import paper
 from lfg.fileio import atomic_write
 
-SECTIONS = ("training", "table1", "real", "fig7", "tables", "animations")
+SECTIONS = (
+    "training",
+    "table1",
+    "real",
+    "fig7",
+    "tables",
+    "ablations",
+    "claims",
+    "sensitivity",
+    "animations",
+)
+# Run by default; "sensitivity" (about NN minutes) only when asked for (--only sensitivity).
+DEFAULT_SECTIONS = tuple(s for s in SECTIONS if s != "sensitivity")
 
 
 @dataclass(frozen=True)
@@ -41,6 +53,11 @@ class Sizes:
     real_max_games: int | None = None
     real_scenes: tuple[str, ...] | None = None
     max_steps: int = 1000
+    claims_adversarial_games: int = 30
+    claims_cooperative_games: int = 60
+    claims_edge_tasks: int = 4
+    claims_presets: tuple[str, ...] = ("default", "paper-literal", "v1")
+    sweeps: tuple[str, ...] | None = None  # None: every setting of `claims.SWEEPS`
 
 
 QUICK = Sizes(
@@ -54,6 +71,9 @@ QUICK = Sizes(
     table3_goals=(1, 2),
     table4_goals=(2,),
     real_max_games=1,
+    claims_adversarial_games=6,
+    claims_cooperative_games=8,
+    claims_edge_tasks=2,
 )
 
 
@@ -67,7 +87,11 @@ class ReproduceConfig:
         recipe: training recipe when training ("cpu" or "paper", see docs/model.md).
         backend: "local" or "ray"; ray_address: a cluster to join (None: local Ray).
         horizon: the planner's k. seed: the base seed of every section.
-        eth_ucy: folder of ETH/UCY scenes (None: ../shared/data/eth-ucy if present).
+        eth_ucy: folder of ETH/UCY scenes (None: the scenes shipped in lfg/scenes).
+        humans: the human-model preset or JSON file every simulated human is built from.
+        cells: play only these cells in the tables section ("kind:n:m", e.g.
+            "adversarial:4:2"); None: every cell of Tables II-IV.
+        games: games per table cell (None: the sizes' 50 adversarial / 100 cooperative).
     """
 
     out: Path
@@ -79,7 +103,25 @@ class ReproduceConfig:
     horizon: int = 20
     seed: int = 0
     eth_ucy: Path | None = None
+    humans: str = "default"
+    cells: tuple[str, ...] | None = None
+    games: int | None = None
     sizes_override: Sizes | None = None
+
+    def __post_init__(self) -> None:
+        from lfg.humans.presets import load_humans
+
+        load_humans(self.humans)  # a bad preset or file fails before anything runs
+        if self.cells is not None:
+            parse_cells(self.cells)
+        if self.games is not None and (not isinstance(self.games, int) or self.games < 1):
+            raise LfgError("games", f"must be an integer >= 1, got {self.games!r}")
+
+    @property
+    def preset(self):
+        from lfg.humans.presets import load_humans
+
+        return load_humans(self.humans)
 
     @property
     def sizes(self) -> Sizes:
@@ -99,7 +141,34 @@ class ReproduceConfig:
         d.pop("sizes_override")
         d["eth_ucy"] = str(self.eth_ucy)
         d["sizes"] = asdict(self.sizes)
+        d["humans"] = self.preset.to_dict()
         return d
+
+
+TASK_CELL_KINDS = ("adversarial", "cooperative")
+
+
+def parse_cells(specs: tuple[str, ...]) -> list[tuple[str, int, int]]:
+    """("kind:n:m", ...) -> [(kind, n players, m goals), ...], validated."""
+    out = []
+    for spec in specs:
+        parts = spec.split(":")
+        try:
+            kind, n, m = parts[0], int(parts[1]), int(parts[2])
+            if len(parts) != 3:
+                raise ValueError
+        except (ValueError, IndexError):
+            raise LfgError(
+                "cells", f"{spec!r} is not KIND:N:M (e.g. adversarial:4:2, cooperative:4:3)"
+            ) from None
+        if kind not in TASK_CELL_KINDS:
+            raise LfgError("cells", f"{spec!r}: kind must be one of {list(TASK_CELL_KINDS)}")
+        if not 3 <= n <= 8:
+            raise LfgError("cells", f"{spec!r}: players n must be in 3..8 (robot included)")
+        if not 1 <= m <= 8:
+            raise LfgError("cells", f"{spec!r}: goals m must be in 1..8")
+        out.append((kind, n, m))
+    return out
 
 
 def _fmt(x: float | None, nd: int = 2) -> str:
@@ -151,6 +220,16 @@ class Run:
         print(f"[{name}] done in {result['wall_s']:.0f} s", flush=True)
         return result
 
+    def saved(self, name: str) -> dict[str, Any] | None:
+        """A section cached for these settings, or None."""
+        path = self.sections_dir / f"{name}.json"
+        fp = json.loads(json.dumps(self.cfg.fingerprint()))
+        try:
+            saved = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+        return saved["result"] if saved.get("fingerprint") == fp else None
+
     def model_path(self, name: str) -> str:
         if self.cfg.shipped:
             from lfg.models import shipped_model_path
@@ -169,12 +248,20 @@ def section_training(run: Run) -> dict[str, Any]:
     out: dict[str, Any] = {"models": {}}
     if not run.cfg.shipped:
         from lfg.data.simulate import simulate_dataset
+        from lfg.game.config import GameConfig
         from lfg.model.recipes import recipe
         from lfg.model.train import train
 
+        preset = run.cfg.preset
         for name, players in (("2p", 2), ("3p", 3)):
             ds = simulate_dataset(
-                players, 2, run.cfg.sizes.train_games, run.cfg.seed, progress=True
+                players,
+                2,
+                run.cfg.sizes.train_games,
+                run.cfg.seed,
+                config=preset.game(GameConfig(n_humans=players, n_goals=2)),
+                humans=preset.assigned(),
+                progress=True,
             )
             path = Path(run.model_path(name))
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -195,13 +282,27 @@ def section_training(run: Run) -> dict[str, Any]:
     return out
 
 
-def _test_sets(players: int, games: int, seed: int):
+def _test_sets(players: int, games: int, seed: int, preset: Any = None):
     """Test games of `players` players: half with 1 goal, half with 2 (this mixture gives
-    the paper's random-accuracy column: e.g. (1/3 + 1/4) / 2 = 0.29 for 3 players)."""
+    the paper's random-accuracy column: e.g. (1/3 + 1/4) / 2 = 0.29 for 3 players),
+    played by the assigned-leader humans of `preset` (None: `default`)."""
     from lfg.data.simulate import simulate_dataset
+    from lfg.game.config import GameConfig
+    from lfg.humans.presets import load_humans
 
+    preset = load_humans(preset)
     half = max(1, games // 2)
-    return [simulate_dataset(players, m, half, seed + 1000 * players + m) for m in (1, 2)]
+    return [
+        simulate_dataset(
+            players,
+            m,
+            half,
+            seed + 1000 * players + m,
+            config=preset.game(GameConfig(n_humans=players, n_goals=m)),
+            humans=preset.assigned(),
+        )
+        for m in (1, 2)
+    ]
 
 
 def _scorers(model_path: str | None) -> dict[str, Any]:
@@ -223,7 +324,7 @@ def section_table1(run: Run) -> dict[str, Any]:
 
     s = run.cfg.sizes
     rows = []
-    tests = {n: _test_sets(n, s.table1_games, run.cfg.seed) for n in (3, 4, 5)}
+    tests = {n: _test_sets(n, s.table1_games, run.cfg.seed, run.cfg.preset) for n in (3, 4, 5)}
     for train_name, label, test_ns in (
         ("2p", "2 players, simulated", (3, 4, 5)),
         ("3p", "3 players, simulated", (4, 5)),
@@ -249,15 +350,15 @@ def section_table1(run: Run) -> dict[str, Any]:
 
 
 def _eth_ucy_dir(run: Run) -> Path | None:
+    """--eth-ucy, else $LFG_ETH_UCY, else the scenes shipped with lfg."""
     if run.cfg.eth_ucy is not None:
         return Path(run.cfg.eth_ucy)
-    here = Path(__file__).resolve()
-    for up in here.parents:
-        cand = up.parent / "shared" / "data" / "eth-ucy"
-        if cand.is_dir():
-            return cand
     env = os.environ.get("LFG_ETH_UCY")
-    return Path(env) if env else None
+    if env:
+        return Path(env)
+    from lfg.data.scenes import scenes_dir
+
+    return scenes_dir()
 
 
 def section_real(run: Run) -> dict[str, Any]:
@@ -307,12 +408,23 @@ def section_fig7(run: Run) -> dict[str, Any]:
         n_tasks=run.cfg.sizes.fig7_tasks,
         seed=run.cfg.seed,
         steps=run.cfg.sizes.max_steps,
+        humans=run.cfg.preset,
     )
     plot_fig7(res, run.out / "fig7.png")
     return {k: {"mean": v.mean, "per_task": v.w_ir.mean(axis=1).tolist()} for k, v in res.items()}
 
 
-def _cells(s: Sizes) -> list[tuple[str, str, int, int, int]]:
+def _cells(s: Sizes, cfg: ReproduceConfig | None = None) -> list[tuple[str, str, int, int, int]]:
+    """(table, kind, n, m, games) of every cell to play."""
+    if cfg is not None and cfg.cells is not None:
+        out = []
+        for kind, n, m in parse_cells(cfg.cells):
+            table = "IV" if kind == "cooperative" else ("II" if m == 2 else "III")
+            games = s.cooperative_games if kind == "cooperative" else s.adversarial_games
+            out.append((table, kind, n, m, cfg.games or games))
+        return out
+    if cfg is not None and cfg.games is not None:
+        return [(t, k, n, m, cfg.games) for t, k, n, m, _ in _cells(s)]
     cells = []
     for n in s.table2_players:
         cells.append(("II", "adversarial", n, 2, s.adversarial_games))
@@ -336,7 +448,8 @@ def section_tables(run: Run) -> dict[str, Any]:
     from lfg.experiments.tasks import run_policy_job
 
     jobs, keys = [], []
-    for table, kind, n, m, games in _cells(run.cfg.sizes):
+    humans = run.cfg.preset.to_dict()
+    for table, kind, n, m, games in _cells(run.cfg.sizes, run.cfg):
         pols = paper.ADVERSARIAL_POLICIES if kind == "adversarial" else paper.COOPERATIVE_POLICIES
         seed = run.cfg.seed + 100 * n + m
         for pol in pols:
@@ -351,6 +464,7 @@ def section_tables(run: Run) -> dict[str, Any]:
                     run.model_path("3p"),
                     run.cfg.horizon,
                     run.cfg.sizes.max_steps,
+                    humans,
                 )
             )
             keys.append((table, kind, n, m, pol))
@@ -397,9 +511,168 @@ def section_animations(run: Run) -> dict[str, Any]:
                 run.out / name,
                 horizon=run.cfg.horizon,
                 max_steps=run.cfg.sizes.max_steps,
+                humans=run.cfg.preset,
             )
         )
     return {"files": files}
+
+
+def _design(run: Run):
+    from lfg.experiments.claims import Design
+
+    s = run.cfg.sizes
+    return Design(
+        adversarial_games=s.claims_adversarial_games,
+        cooperative_games=s.claims_cooperative_games,
+        edge_tasks=s.claims_edge_tasks,
+    )
+
+
+def _play_design(run: Run, design, humans: dict[str, Any], desc: str) -> dict[str, Any]:
+    """Every job of a claims design under one human model, and its verdicts."""
+    from lfg.experiments.claims import collect, design_jobs, run_edge_job, verdicts
+    from lfg.experiments.tasks import run_policy_job
+
+    path = run.model_path("3p")
+    jobs, keys = design_jobs(design, path, humans, run.cfg.horizon, run.cfg.sizes.max_steps)
+    jobs.append(
+        (path, design.edge_tasks, design.seed, run.cfg.sizes.max_steps, humans, run.cfg.horizon)
+    )
+    fns = [run_policy_job] * (len(jobs) - 1) + [run_edge_job]
+    results = run.backend.map(_call, list(zip(fns, jobs, strict=True)), desc=desc)
+    out = collect(keys, results[:-1], results[-1])
+    out["verdicts"] = verdicts(out)
+    return out
+
+
+def _call(fn, args):
+    """Run `fn(*args)` (lets one backend map take jobs of different functions)."""
+    return fn(*args)
+
+
+def section_claims(run: Run) -> dict[str, Any]:
+    """Each claim of the paper about the robot, under each human-model preset."""
+    from dataclasses import asdict
+
+    from lfg.humans.presets import load_humans
+
+    design = _design(run)
+    names = list(run.cfg.sizes.claims_presets)
+    if run.cfg.humans not in names:
+        names.insert(0, run.cfg.humans)
+    presets = {
+        name: _play_design(run, design, load_humans(name).to_dict(), f"claims {name}")
+        for name in names
+    }
+    return {"design": asdict(design), "presets": presets}
+
+
+def section_sensitivity(run: Run) -> dict[str, Any]:
+    """The claims design along a sweep of each chosen or fitted human setting."""
+    from dataclasses import asdict
+
+    from lfg.experiments.claims import SWEEPS, get_setting, with_setting
+    from lfg.experiments.figures import plot_sensitivity
+
+    design = _design(run)
+    base = run.cfg.preset.to_dict()
+    base_result = _play_design(run, design, base, "sensitivity default")
+    sweeps = []
+    wanted = run.cfg.sizes.sweeps
+    for sw in SWEEPS:
+        if wanted is not None and sw.name not in wanted:
+            continue
+        default = get_setting(base, sw.name)
+        points = []
+        for v in sw.values:
+            if default is not None and np.isclose(v, default):
+                res = base_result
+            else:
+                res = _play_design(run, design, with_setting(base, sw.name, v), f"{sw.name}={v}")
+            points.append({"value": v, "default": res is base_result, **res})
+        sweeps.append({"name": sw.name, "default": default, "points": points})
+    out = {"design": asdict(design), "sweeps": sweeps}
+    plot_sensitivity(out, run.out / "sensitivity.png")
+    return out
+
+
+# What the LFG policies add to the paper's planner, switched off one at a time.
+ABLATIONS = {
+    "LFG_closest_pursuer": {"": {}, "flat off": {"flat": 0.0}},
+    "LFG_influential_pursuer": {
+        "": {},
+        "flat off": {"flat": 0.0},
+        "no followers: closest": {"no_followers": "closest"},
+        "flat off, no followers: closest": {"flat": 0.0, "no_followers": "closest"},
+    },
+}
+
+
+def section_ablations(run: Run) -> dict[str, Any]:
+    """The pursuit fallback (`flat`) and the no-follower rule of i*, on and off."""
+    from lfg.experiments.stats import paired_difference, paired_rate_difference
+    from lfg.experiments.tasks import run_policy_job
+
+    design = _design(run)
+    humans = run.cfg.preset.to_dict()
+    cells = [
+        ("adversarial", 4, 2, design.adversarial_games),
+        ("cooperative", 4, 3, design.cooperative_games),
+    ]
+    jobs, keys = [], []
+    for kind, n, m, games in cells:
+        seed = design.seed + 100 * n + m
+        for pol, variants in ABLATIONS.items():
+            for label, planner in variants.items():
+                jobs.append(
+                    (
+                        kind,
+                        n,
+                        m,
+                        games,
+                        seed,
+                        pol,
+                        run.model_path("3p"),
+                        run.cfg.horizon,
+                        run.cfg.sizes.max_steps,
+                        humans,
+                        planner,
+                    )
+                )
+                keys.append((kind, n, m, pol, label))
+        for base in ("random",):
+            jobs.append(
+                (
+                    kind,
+                    n,
+                    m,
+                    games,
+                    seed,
+                    base,
+                    run.model_path("3p"),
+                    run.cfg.horizon,
+                    run.cfg.sizes.max_steps,
+                    humans,
+                )
+            )
+            keys.append((kind, n, m, base, ""))
+    results = run.backend.map(run_policy_job, jobs, desc="ablations")
+    out: dict[str, Any] = {}
+    for (kind, n, m, pol, label), r in zip(keys, results, strict=True):
+        c = out.setdefault(f"{kind}:{n}:{m}", {"kind": kind, "n": n, "m": m, "rows": {}})
+        c["rows"][f"{pol} ({label})" if label else pol] = r
+    for c in out.values():
+        metric = "game_time" if c["kind"] == "adversarial" else "success"
+        diff = paired_difference if c["kind"] == "adversarial" else paired_rate_difference
+        rows = c["rows"]
+        c["summary"] = {k: float(np.mean(v[metric])) for k, v in rows.items()}
+        c["vs_full"] = {}
+        for pol, variants in ABLATIONS.items():
+            for label in variants:
+                if label:
+                    a, b = rows[f"{pol} ({label})"][metric], rows[pol][metric]
+                    c["vs_full"][f"{pol} ({label})"] = diff(np.array(a), np.array(b))
+    return {"cells": out}
 
 
 SECTION_FNS = {
@@ -408,12 +681,19 @@ SECTION_FNS = {
     "real": section_real,
     "fig7": section_fig7,
     "tables": section_tables,
+    "ablations": section_ablations,
+    "claims": section_claims,
+    "sensitivity": section_sensitivity,
     "animations": section_animations,
 }
 
 
-def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = SECTIONS) -> dict[str, Any]:
-    """Run (or resume) the reproduction; write the report; return every number."""
+def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = DEFAULT_SECTIONS) -> dict[str, Any]:
+    """Run (or resume) the reproduction; write the report; return every number.
+
+    The report also shows every other section already cached in `cfg.out` for the same
+    settings (so `--only sensitivity` after a full run adds the sweep to the same report).
+    """
     unknown = set(only) - set(SECTIONS)
     if unknown:
         raise LfgError("sections", f"unknown {sorted(unknown)}; allowed {list(SECTIONS)}")
@@ -426,6 +706,8 @@ def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = SECTIONS) -> dict[st
         for name in SECTIONS:
             if name in only:
                 results[name] = run.cached(name, lambda n=name: SECTION_FNS[n](run))
+            elif (saved := run.saved(name)) is not None:
+                results[name] = saved
     finally:
         run.close()
     results["wall_s"] = round(time.perf_counter() - t0, 1)

@@ -14,7 +14,7 @@ from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.core import reset_batch
 from lfg.game.rollout import Trajectory, play
-from lfg.humans.task import TaskHumans
+from lfg.humans.presets import HumanPreset, from_dict, load_humans
 from lfg.planning.task import TaskSpec
 
 
@@ -71,13 +71,17 @@ def run_cell(
 ) -> dict[str, PolicyOutcome]:
     """Play every policy on the same games of `cell`.
 
+    humans: a `HumanPreset` (its humans and body radius), a human model (e.g. `TaskHumans`)
+    or None (the `default` preset).
     game_time: steps until the game ended (1000 = time limit). success: the captured goal is
     g* (cooperative only). captured: index of the first captured goal, -1 if none.
     """
     if not policies:
         raise LfgError("policies", "give at least one policy")
-    humans = humans or TaskHumans()
     config = cell.config()
+    if humans is None or isinstance(humans, HumanPreset):
+        preset = load_humans(humans)
+        humans, config = preset.humans, preset.game(config)
     state, task, k_play = initial_conditions(cell)
     out = {}
     for name, policy in policies.items():
@@ -110,17 +114,26 @@ def run_policy_job(
     model_path: str | None,
     horizon: int = 20,
     max_steps: int = 1000,
+    humans: dict[str, Any] | None = None,
+    planner: dict[str, Any] | None = None,
 ) -> dict[str, list]:
-    """One policy in one cell, by names only (so it can run as a Ray task).
+    """One policy in one cell, by names and plain values only (so it can run as a Ray task).
 
+    humans: a human-model preset as `HumanPreset.to_dict()` (None: `default`); planner:
+    extra `LFGPolicy` settings for LFG policies (e.g. {"flat": 0}).
     Returns per-game lists: game_time, success, captured.
     """
     from lfg.planning.registry import MODEL_POLICIES, make_policy
 
     model = _load(model_path) if policy in MODEL_POLICIES else None
-    pol = make_policy(policy, kind, model, **({"horizon": horizon} if model else {}))
+    kw = {"horizon": horizon, **(planner or {})} if model else {}
+    pol = make_policy(policy, kind, model, **kw)
     cell = CellSpec(kind, n_players, n_goals, n_games, seed, max_steps)
-    o = run_cell(cell, {policy: pol})[policy]
+    preset = from_dict(humans) if humans is not None else load_humans(None)
+    o = run_cell(cell, {policy: pol}, humans=preset)[policy]
+    # A job's compiled functions are not reused by the next one (other settings): free them,
+    # or a long run's many compilations exhaust the process's memory maps.
+    jax.clear_caches()
     return {
         "game_time": o.game_time.tolist(),
         "success": o.success.tolist(),

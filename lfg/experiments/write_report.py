@@ -237,11 +237,98 @@ def _verdict(cs: list[dict[str, Any]], kind: str, axis: str) -> str:
     )
 
 
+def _claim_cell(v: dict[str, Any], claim: str) -> str:
+    """One verdict of the claims table, with the test it rests on."""
+    mark = "holds" if v["holds"] else "fails"
+    if claim == "adversarial":
+        parts = [
+            f"{c['cell']}: {c['policy'].removeprefix('LFG_')} worst margin {c['worst_margin']:+.0f}"
+            f" steps, p <= {c['worst_p']:.3f}"
+            for c in v["cells"]
+        ]
+        return f"{mark} ({v['cells_holding']}/{len(v['cells'])} cells; " + "; ".join(parts) + ")"
+    if claim == "cooperative":
+        parts = [f"m={c['m']}: {c['difference']:+.2f} (p={c['p']:.2f})" for c in v["cells"]]
+        comp = "competitive" if v["competitive"] else "significantly worse somewhere"
+        return f"{mark} ({comp}; slope {v['slope_per_goal']:+.3f}/goal; " + "; ".join(parts) + ")"
+    return f"{mark} ({v['lfg']:.2f} vs {v['random']:.2f}, p={v['p']:.3f})"
+
+
+def _claims(rep: Report, r: dict[str, Any], sens: dict[str, Any] | None) -> None:
+    from lfg.experiments.claims import CLAIMS
+
+    rep.heading("The paper's claims under other human models (fresh seeds)")
+    d = r["design"]
+    rep.text(
+        f"Each column plays the same design: adversarial cells {d['adversarial']} "
+        f"({d['adversarial_games']} games), cooperative cells {d['cooperative']} "
+        f"({d['cooperative_games']} games), the edge task ({d['edge_tasks']} tasks), on seeds "
+        "not used by the tables. 'LFG' is the better of LFG_closest_pursuer and "
+        "LFG_influential_pursuer in each cell. Adversarial: LFG must have longer games than "
+        "each baseline, paired t-test p < 0.05. Cooperative: the LFG success rate minus "
+        "to_target_goal's (McNemar), competitive = not significantly lower, and the "
+        "difference must grow with m. Edge: per-task mean w_{i,r}, paired t-test."
+    )
+    presets = r["presets"]
+    header = ["claim", *presets]
+    if sens:
+        header.append("sensitivity sweeps (values where it holds)")
+    rows = []
+    for key, text in CLAIMS.items():
+        row = [text] + [_claim_cell(p["verdicts"][key], key) for p in presets.values()]
+        if sens:
+            parts = []
+            for sw in sens["sweeps"]:
+                ok = [pt["value"] for pt in sw["points"] if pt["verdicts"][key]["holds"]]
+                parts.append(
+                    f"{sw['name']}: {ok or 'none'} of {[pt['value'] for pt in sw['points']]}"
+                )
+            row.append("; ".join(parts))
+        rows.append(row)
+    rep.table(header, rows)
+
+
+def _sensitivity(rep: Report, r: dict[str, Any]) -> None:
+    rep.heading("Sensitivity of the robot results to the human settings")
+    rep.text(
+        "Each human setting that is chosen or fitted (docs/game.md, docs/humans-fit.md) is "
+        "swept with the others at their defaults, on the claims design. The figure shows "
+        "each policy's result against each setting; the claims table above says where "
+        "each claim holds."
+    )
+    rep.image("sensitivity.png", "Each policy's result against each human setting")
+
+
+def _ablations(rep: Report, r: dict[str, Any]) -> None:
+    rep.heading("What the LFG policies add to the paper's planner (ablations)")
+    rep.text(
+        "`flat`: when no action changes the objective, chase the point ahead of the target "
+        "human (ours). `no followers`: whom LFG_influential_pursuer targets when nobody "
+        "follows anybody (the graph's tie-break is human 0; 'closest' takes the nearest "
+        "human). Each row is paired against the full policy on the same games."
+    )
+    for key, c in r["cells"].items():
+        metric = "game time" if c["kind"] == "adversarial" else "success rate"
+        rows = []
+        for name, v in c["summary"].items():
+            t = c["vs_full"].get(name)
+            p = "" if t is None else t.get("p_ttest", t.get("p_mcnemar"))
+            rows.append([name, f"{v:.2f}", "—" if t is None else f"{t['mean']:+.2f} (p={p:.3f})"])
+        rep.text(f"{key} ({metric}):")
+        rep.table(["policy", metric, "minus the full policy"], rows)
+
+
 def build_report(results: dict[str, Any], cfg: Any) -> Report:
     rep = Report("Reproduction of 'Influencing Leading and Following in Human-Robot Teams'")
     rep.text(
+        "The paper: Minae Kwon, Mengxi Li, Alexandre Bucquet and Dorsa Sadigh, Influencing "
+        "Leading and Following in Human-Robot Teams, Robotics: Science and Systems (RSS) "
+        "2019, doi:10.15607/RSS.2019.XV.075."
+    )
+    rep.text(
         f"Run: quick={cfg.quick}, shipped models={cfg.shipped}, recipe={cfg.recipe}, "
-        f"backend={cfg.backend}, planner horizon k={cfg.horizon}, seed={cfg.seed}; "
+        f"humans={cfg.humans}, backend={cfg.backend}, planner horizon k={cfg.horizon}, "
+        f"seed={cfg.seed}; "
         f"total wall time {results.get('wall_s', 0):.0f} s. Every number below was "
         "measured by this run; the paper's are printed beside them. Where they differ, "
         "docs/reproduction.md says why we think so."
@@ -255,6 +342,12 @@ def build_report(results: dict[str, Any], cfg: Any) -> Report:
     ):
         if name in results:
             fn(rep, results[name])
+    if "ablations" in results:
+        _ablations(rep, results["ablations"])
+    if "claims" in results:
+        _claims(rep, results["claims"], results.get("sensitivity"))
+    if "sensitivity" in results:
+        _sensitivity(rep, results["sensitivity"])
     if "animations" in results:
         rep.heading("Fig. 9 and Fig. 10: example games")
         for kind, f in results["animations"]["files"].items():

@@ -32,6 +32,11 @@ class GameConfig:
         end_on: "first": the episode ends at the first capture; "all": when every goal is
             captured. Either way it ends at `max_steps`. Default "first" (docs/game.md).
         max_steps: time limit. Paper: 1000.
+        body_radius: every agent is a disc of this radius; a move into another agent's
+            body is not made (`lfg.game.bodies`). 0 turns bodies off. Default 3: the contact
+            distance 2 * 3 = 6 exceeds the 5.6 units at which a neighbour's repulsion
+            balances a goal's full pull in the default human field, so no agent can stand
+            close enough to a human to push it back off its way (docs/game.md).
         min_separation: minimum distance between any two entities at reset.
         margin: entities start at least this far from the canvas edge.
     """
@@ -47,6 +52,7 @@ class GameConfig:
     robot_captures: bool = True
     end_on: Literal["first", "all"] = "first"
     max_steps: int = 1000
+    body_radius: float = 3.0
     min_separation: float = 40.0
     margin: float = 20.0
 
@@ -69,6 +75,8 @@ class GameConfig:
             raise LfgError("end_on", f"must be one of {END_ON}, got {self.end_on!r}")
         if not isinstance(self.max_steps, int) or self.max_steps < 1:
             raise LfgError("max_steps", f"must be an integer >= 1, got {self.max_steps!r}")
+        if not (isinstance(self.body_radius, int | float) and 0 <= self.body_radius < 50):
+            raise LfgError("body_radius", f"must be in [0, 50), got {self.body_radius!r}")
         if self.min_separation < 0 or self.margin < 0 or 2 * self.margin >= self.canvas:
             raise LfgError("margin", "need min_separation >= 0 and 0 <= margin < canvas / 2")
 

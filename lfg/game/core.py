@@ -9,15 +9,21 @@ import jax.numpy as jnp
 import numpy as np
 
 from lfg.errors import LfgError
+from lfg.game.actions import (  # noqa: F401  (re-exported: the action codes live here too)
+    ACTION_DX,
+    ACTION_DY,
+    ACTION_NAMES,
+    DOWN,
+    LEFT,
+    N_ACTIONS,
+    RIGHT,
+    STAY,
+    UP,
+)
+from lfg.game.bodies import resolve_moves
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState, batch_last
 
-STAY, UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3, 4
-N_ACTIONS = 5
-ACTION_NAMES = ("stay", "up", "down", "left", "right")
-# Unit displacement of each action; y points up (the renderer flips it for the screen).
-ACTION_DX = np.array([0.0, 0.0, 0.0, -1.0, 1.0], np.float32)
-ACTION_DY = np.array([0.0, 1.0, -1.0, 0.0, 0.0], np.float32)
 _PLACEMENT_TRIES = 64
 
 
@@ -122,7 +128,8 @@ def step(state: GameState, actions: jax.Array, config: GameConfig) -> GameState:
     Args:
         state: the current state (one game or a batch-last batch).
         actions: (A, *B) int in 0..4 (stay, up, down, left, right).
-    Returns the next state; games already done are returned unchanged.
+    Returns the next state; games already done are returned unchanged. Moves into another
+    agent's body are cancelled (`lfg.game.bodies`).
     """
     nb = actions.ndim - 1
     speed = _trail(agent_speeds(config), nb)
@@ -135,8 +142,8 @@ def step(state: GameState, actions: jax.Array, config: GameConfig) -> GameState:
     live = ~state.done
     nx = jnp.where(live, jnp.clip(x + dx, 0.0, config.canvas), x)
     ny = jnp.where(live, jnp.clip(y + dy, 0.0, config.canvas), y)
-    pos = jnp.stack([nx, ny], axis=1)
-    vel = jnp.stack([nx - x, ny - y], axis=1)
+    pos = resolve_moves(state.agent_pos, jnp.stack([nx, ny], axis=1), agent_speeds(config), config)
+    vel = pos - state.agent_pos
 
     moved = GameState(
         agent_pos=pos,

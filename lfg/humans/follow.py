@@ -2,12 +2,14 @@
 
 A human starts following agent j (a human or the robot) when j walks close ahead of it in
 about the same direction: within `range`, in front (cos(heading_i, q_j - q_i) > front_cos),
-moving (|heading_j| > min_speed) and aligned (cos(heading_j, heading_i) > align_cos). It
-keeps following while j stays within `lose_range` and keeps moving, for at most `patience`
-steps, then ignores everyone for `cooldown` steps. Chains are allowed, cycles are not (a
-human never follows an agent whose chain of leaders leads back to it). Nearest eligible
-agent wins. This is how following can change where a person goes, and what a robot that
-"leads" exploits; docs/game.md explains the choice.
+moving (|heading_j| > min_speed), aligned (cos(heading_j, heading_i) > align_cos) and not
+approaching it (cos(heading_j, q_j - q_i) >= approach_cos: a leader walks on, it does not
+come at its follower). It keeps following while j stays within `lose_range`, keeps moving,
+stays ahead (cos(heading_i, q_j - q_i) > keep_front_cos) and does not turn back on it, for
+at most `patience` steps, then ignores everyone for `cooldown` steps. Chains are allowed,
+cycles are not (a human never follows an agent whose chain of leaders leads back to it).
+The nearest eligible agent wins. This is how following can change where a person goes,
+and what a robot that "leads" exploits; docs/game.md explains the choice.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 
@@ -26,16 +29,38 @@ NONE = -1
 
 @dataclass(frozen=True)
 class FollowRule:
-    """Settings of the follow rule (distances in units, speeds in units per step)."""
+    """Settings of the follow rule (distances in units, speeds in units per step).
+
+    `approach_cos` and `keep_front_cos` are the "leaders lead" conditions; None turns each
+    off (the v1 rule, under which a robot chasing a human could become its leader).
+    `range` (2.0 m) and `align_cos` are fitted to real pedestrians walking together
+    (`lfg fit humans`, docs/humans-fit.md); the others are chosen.
+    """
 
     enabled: bool = True
-    range: float = 40.0
+    range: float = 23.1
     lose_range: float = 80.0
     front_cos: float = 0.5
-    align_cos: float = 0.3
+    align_cos: float = 0.15
     min_speed: float = 0.3
     patience: int = 300
     cooldown: int = 50
+    approach_cos: float | None = 0.0
+    keep_front_cos: float | None = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("range", "lose_range", "min_speed"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and v >= 0):
+                raise LfgError(f"follow_rule.{name}", f"must be a number >= 0, got {v!r}")
+        for name in ("front_cos", "align_cos", "approach_cos", "keep_front_cos"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, int | float) and -1.0 <= v <= 1.0):
+                raise LfgError(f"follow_rule.{name}", f"must be a cosine in [-1, 1], got {v!r}")
+        for name in ("patience", "cooldown"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+                raise LfgError(f"follow_rule.{name}", f"must be an integer >= 0, got {v!r}")
 
 
 class FollowState(eqx.Module):
@@ -82,6 +107,16 @@ def update_follow(
     hi = heading[:h, None]  # (H, 1, 2, *B)
     cos_front = (hi * rel).sum(axis=2) / jnp.maximum(speed[:h, None] * dist, 1e-9)
     cos_align = (hi * heading[None]).sum(axis=2) / jnp.maximum(speed[:h, None] * speed[None], 1e-9)
+    # cos(heading_j, q_j - q_i) < 0: j comes towards i.
+    cos_away = (heading[None] * rel).sum(axis=2) / jnp.maximum(speed[None] * dist, 1e-9)
+    recedes = (
+        jnp.ones_like(dist, bool) if rule.approach_cos is None else cos_away >= rule.approach_cos
+    )
+    ahead = (
+        jnp.ones_like(dist, bool)
+        if rule.keep_front_cos is None
+        else cos_front > rule.keep_front_cos
+    )
     moving = speed > rule.min_speed
     not_self = ~jnp.eye(h, a, dtype=bool).reshape((h, a) + (1,) * state.t.ndim)
     # A human may not follow an agent whose chain leads back to it (no cycles).
@@ -95,21 +130,23 @@ def update_follow(
         & (dist < rule.range)
         & (cos_front > rule.front_cos)
         & (cos_align > rule.align_cos)
+        & recedes
         & moving[None]
         & moving[:h, None]
     )
     nearest = jnp.argmin(jnp.where(eligible, dist, jnp.inf), axis=1).astype(jnp.int32)
     start = eligible.any(axis=1) & (fs.clock >= 0) & (fs.leader == NONE)
     cur = jnp.clip(fs.leader, 0, a - 1)
-    d_cur = jnp.take_along_axis(dist, cur[:, None], axis=1)[:, 0]
+
+    def of_leader(x: jax.Array) -> jax.Array:
+        return jnp.take_along_axis(x, cur[:, None], axis=1)[:, 0]
+
     keep = (
         (fs.leader != NONE)
-        & (d_cur < rule.lose_range)
-        & (
-            jnp.take_along_axis(
-                jnp.broadcast_to(moving, (h,) + moving.shape), cur[:, None], axis=1
-            )[:, 0]
-        )
+        & (of_leader(dist) < rule.lose_range)
+        & of_leader(jnp.broadcast_to(moving, (h,) + moving.shape))
+        & of_leader(recedes)
+        & of_leader(ahead)
         & (fs.clock < rule.patience)
     )
     stop = (fs.leader != NONE) & ~keep

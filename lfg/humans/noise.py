@@ -41,13 +41,13 @@ class NoiseConfig:
 def choose_action(key: jax.Array, f: jax.Array, field: FieldConfig, noise: NoiseConfig):
     """(N, *B) int32 actions for forces f (N, 2, *B), with the configured noise."""
     a = greedy_action(f, field)
-    if noise.kind == "none":
-        return a
     if noise.kind == "epsilon":
         k1, k2 = jax.random.split(key)
         flip = jax.random.uniform(k1, a.shape) < noise.level
         rand = jax.random.randint(k2, a.shape, 0, N_ACTIONS, jnp.int32)
-        return jnp.where(flip, rand, a)
-    norm = jnp.sqrt(f[:, 0] ** 2 + f[:, 1] ** 2)
-    logits = action_scores(f) / jnp.maximum(norm, 1e-9)[:, None] / noise.level
-    return jax.random.categorical(key, logits, axis=1).astype(jnp.int32)
+        a = jnp.where(flip, rand, a)
+    elif noise.kind == "boltzmann":
+        norm = jnp.sqrt(f[:, 0] ** 2 + f[:, 1] ** 2)
+        logits = action_scores(f) / jnp.maximum(norm, 1e-9)[:, None] / noise.level
+        a = jax.random.categorical(key, logits, axis=1).astype(jnp.int32)
+    return a

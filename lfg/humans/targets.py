@@ -12,10 +12,18 @@ from typing import Protocol
 import jax
 import jax.numpy as jnp
 
+from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 
 _INF = 1e9
+
+
+def _check_nonnegative(rule: object, names: tuple[str, ...]) -> None:
+    for name in names:
+        v = getattr(rule, name)
+        if isinstance(v, bool) or not (isinstance(v, int | float) and v >= 0):
+            raise LfgError(name, f"must be a number >= 0, got {v!r}")
 
 
 def goal_distances(state: GameState, config: GameConfig) -> jax.Array:
@@ -50,9 +58,11 @@ class TargetRule(Protocol):
         wait: jax.Array,
         state: GameState,
         config: GameConfig,
+        leader: jax.Array | None = None,
     ) -> jax.Array:
-        """(H, *B) new goal index, given agents' smoothed headings (A, 2, *B) and the steps
-        each human has waited at each goal (H, M, *B)."""
+        """(H, *B) new goal index, given agents' smoothed headings (A, 2, *B), the steps
+        each human has waited at each goal (H, M, *B) and the agent each follows (H, *B),
+        -1 for none."""
         ...
 
 
@@ -64,7 +74,7 @@ class FixedTarget:
         shape = (config.n_humans,) + state.t.shape
         return jax.random.randint(key, shape, 0, config.n_goals, jnp.int32)
 
-    def update(self, key, target, heading, wait, state, config):
+    def update(self, key, target, heading, wait, state, config, leader=None):
         return target
 
 
@@ -77,10 +87,13 @@ class NearestTarget:
 
     hysteresis: float = 20.0
 
+    def __post_init__(self) -> None:
+        _check_nonnegative(self, ("hysteresis",))
+
     def initial(self, key, state, config):
         return jnp.argmin(goal_distances(state, config), axis=1).astype(jnp.int32)
 
-    def update(self, key, target, heading, wait, state, config):
+    def update(self, key, target, heading, wait, state, config, leader=None):
         return switch_with_hysteresis(target, goal_distances(state, config), self.hysteresis)
 
 
@@ -89,28 +102,45 @@ class SocialTarget:
     """Nearest goal, discounted by where nearby agents (the robot too) are heading.
 
     cost_g = dist(i, g) + crowd * dist(c_i, g)
-             - weight * sum_{j != i} exp(-dist(i, j) / range) * max(0, cos(v_j, g - q_j))
-             + impatience * wait_{i,g}
+             - weight * sum_{j != i} exp(-dist(i, j) / range) * vote_j(g)
+             - leader_weight * vote_{l_i}(g)
+             + impatience * wait_{i,g},     vote_j(g) = max(0, cos(v_j, g - q_j))
 
-    v_j is agent j's smoothed heading, c_i the centre of the other agents. A human switches
-    when another goal's cost is lower by more than `hysteresis`. So a nearby agent walking
-    toward a goal pulls the human's choice toward it (the simplest rule in which following
-    a leader can change one's goal), and a human left waiting alone at its goal slowly gives
-    up on it in favour of where the others are (without this, teams split over several
-    goals wait forever). wait_{i,g} counts the steps i has waited at g (`TaskHumans`); it
-    is kept after i leaves, so a human who gave up on a goal does not turn back to it.
+    v_j is agent j's smoothed heading, c_i the centre of the other agents, l_i the agent i
+    follows (if any). A human switches when another goal's cost is lower by more than
+    `hysteresis`. So the goal its leader walks towards becomes a follower's own (the paper's
+    transitivity: it follows "agent j's believed ultimate goal"; real people walking
+    together leave a scene by the same exit far more often than strangers do,
+    docs/humans-fit.md); agents it does not follow sway it with `weight` (fitted to real
+    pedestrians: 0, they do not turn towards where strangers head); and a human left
+    waiting alone at its goal slowly gives up on it in favour of where the others are
+    (without this, teams split over several goals wait forever). wait_{i,g} counts the
+    steps i has waited at g (`TaskHumans`); it is kept after i leaves, so a human who gave
+    up on a goal does not turn back to it.
     """
 
-    weight: float = 60.0
+    weight: float = 0.0
     range: float = 80.0
     crowd: float = 0.5
     impatience: float = 1.0
     hysteresis: float = 20.0
+    leader_weight: float = 100.0
+
+    def __post_init__(self) -> None:
+        _check_nonnegative(self, ("weight", "crowd", "impatience", "hysteresis", "leader_weight"))
+        if not (isinstance(self.range, int | float) and self.range > 0):
+            raise LfgError("range", f"must be > 0, got {self.range!r}")
 
     def initial(self, key, state, config):
         return jnp.argmin(goal_distances(state, config), axis=1).astype(jnp.int32)
 
-    def cost(self, heading: jax.Array, state: GameState, config: GameConfig) -> jax.Array:
+    def cost(
+        self,
+        heading: jax.Array,
+        state: GameState,
+        config: GameConfig,
+        leader: jax.Array | None = None,
+    ) -> jax.Array:
         h, a = config.n_humans, config.n_agents
         nb = state.t.ndim
         dist = goal_distances(state, config)
@@ -130,10 +160,16 @@ class SocialTarget:
         centre = (w[:, :, None] * state.agent_pos[None]).sum(axis=1) / wsum[:, None]  # (H,2,*B)
         dc = centre[:, None] - state.goal_pos[None]
         crowd = jnp.sqrt(dc[:, :, 0] ** 2 + dc[:, :, 1] ** 2)
-        return dist + self.crowd * crowd - self.weight * social
+        cost = dist + self.crowd * crowd - self.weight * social
+        if leader is not None and self.leader_weight > 0:
+            lead_vote = jnp.zeros_like(cost)
+            for j in range(a):
+                lead_vote = jnp.where((leader == j)[:, None], vote[j][None], lead_vote)
+            cost = cost - self.leader_weight * lead_vote
+        return cost
 
-    def update(self, key, target, heading, wait, state, config):
-        cost = self.cost(heading, state, config) + self.impatience * wait
+    def update(self, key, target, heading, wait, state, config, leader=None):
+        cost = self.cost(heading, state, config, leader) + self.impatience * wait
         return switch_with_hysteresis(target, cost, self.hysteresis)
 
 

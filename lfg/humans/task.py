@@ -16,8 +16,11 @@ import jax
 import jax.numpy as jnp
 
 from lfg.errors import LfgError
+from lfg.game.bodies import blocked_moves
 from lfg.game.config import GameConfig
+from lfg.game.core import agent_speeds
 from lfg.game.state import GameState
+from lfg.humans.avoid import avoid_bodies
 from lfg.humans.fields import gather_cols, obstacle_weights, one_hot_cols
 from lfg.humans.follow import NONE, FollowRule, FollowState, init_follow, update_follow
 from lfg.humans.noise import NoiseConfig, choose_action
@@ -29,12 +32,14 @@ class TaskState(eqx.Module):
     """target: (H, *B) int32 goal index; heading: (A, 2, *B) smoothed agent velocities;
     wait: (H, M, *B) int32 steps each human has spent waiting at each goal (within
     capture range of it as its target, not following anyone), never forgotten in a game;
-    follow: whom each human follows (`lfg.humans.follow`)."""
+    follow: whom each human follows (`lfg.humans.follow`); side: (H, *B) int32 the last
+    sidestep round another agent's body, 0 if none (`lfg.humans.avoid`)."""
 
     target: jax.Array
     heading: jax.Array
     wait: jax.Array
     follow: FollowState
+    side: jax.Array
 
 
 @dataclass(frozen=True)
@@ -47,8 +52,12 @@ class TaskHumans:
             (humans take the robot for a teammate; this is how it can pull them).
         heading_decay: weight of the newest step in the smoothed heading (an EMA).
         target_rule: how the target goal is chosen and changed.
-        follow_rule: when a human follows another agent (its leader is then that agent,
-            attracted with `theta_goal`, while it keeps its own target goal in mind).
+        follow_rule: when a human follows another agent (its leader is then that agent).
+        follow_goal_share: while a human follows, this share of `theta_goal` stays on its
+            own target goal and the rest pulls it to its leader: it walks with its leader
+            and, through its leader, towards the goal it believes its leader is heading for
+            (the paper's transitivity), without forgetting its own. 0 is the v1 rule (the
+            leader replaces the goal).
         patient_when_joined: a human waiting at its goal does not grow impatient while
             another human walks toward that goal (cos(heading, direction to the goal) >
             `joined_cos`). Without it, two humans waiting at different goals give up at
@@ -64,12 +73,17 @@ class TaskHumans:
     heading_decay: float = 0.1
     target_rule: TargetRule = dc_field(default_factory=SocialTarget)
     follow_rule: FollowRule = dc_field(default_factory=FollowRule)
+    follow_goal_share: float = 0.5
     patient_when_joined: bool = True
     joined_cos: float = 0.7
 
     def __post_init__(self) -> None:
         if not 0.0 < self.heading_decay <= 1.0:
             raise LfgError("heading_decay", f"must be in (0, 1], got {self.heading_decay!r}")
+        if not 0.0 <= self.follow_goal_share <= 1.0:
+            raise LfgError(
+                "follow_goal_share", f"must be in [0, 1], got {self.follow_goal_share!r}"
+            )
 
     def init(self, key: jax.Array, state: GameState, config: GameConfig) -> TaskState:
         return TaskState(
@@ -77,6 +91,7 @@ class TaskHumans:
             heading=jnp.zeros_like(state.agent_pos),
             wait=jnp.zeros((config.n_humans, config.n_goals) + state.t.shape, jnp.int32),
             follow=init_follow(config, state.t.shape),
+            side=jnp.zeros((config.n_humans,) + state.t.shape, jnp.int32),
         )
 
     def crowd_centre(self, state: GameState, config: GameConfig) -> jax.Array:
@@ -108,7 +123,9 @@ class TaskHumans:
     def act(self, key, hstate: TaskState, state: GameState, config: GameConfig):
         h, a = config.n_humans, config.n_agents
         heading = (1 - self.heading_decay) * hstate.heading + self.heading_decay * state.agent_vel
-        target = self.target_rule.update(key, hstate.target, heading, hstate.wait, state, config)
+        target = self.target_rule.update(
+            key, hstate.target, heading, hstate.wait, state, config, hstate.follow.leader
+        )
         follow = update_follow(self.follow_rule, hstate.follow, heading, state, config)
         following = follow.leader != NONE
         goal_xy = gather_cols(state.goal_pos, target)
@@ -122,23 +139,27 @@ class TaskHumans:
         at = one_hot_cols(target, config.n_goals) > 0  # (H, M, *B)
         wait = hstate.wait + (at & stay[:, None]).astype(jnp.int32)
         lead_xy = gather_cols(state.agent_pos, jnp.maximum(follow.leader, 0))
-        goal_xy = jnp.where(following[:, None], lead_xy, goal_xy)
         crowd = self.crowd_centre(state, config)
-        attract = jnp.stack([goal_xy, crowd], axis=1)  # (H, 2, 2, *B)
-        w_att = jnp.broadcast_to(
-            jnp.asarray([self.theta_goal, self.theta_crowd], jnp.float32).reshape(
-                (1, 2) + (1,) * state.t.ndim
-            ),
-            (h, 2) + state.t.shape,
-        )
-        if a == 1:
-            w_att = w_att.at[:, 1].set(0.0)
+        attract = jnp.stack([goal_xy, lead_xy, crowd], axis=1)  # (H, 3, 2, *B)
+        share = jnp.where(following, self.follow_goal_share, 1.0)
+        w_goal = self.theta_goal * share
+        w_lead = self.theta_goal * (1.0 - share)
+        w_crowd = jnp.full_like(share, 0.0 if a == 1 else self.theta_crowd)
+        w_att = jnp.stack([w_goal, w_lead, w_crowd], axis=1).astype(jnp.float32)
         not_obs = one_hot_cols(target + a, config.n_entities) > 0
         w_rep = self.theta_repel * obstacle_weights(state, config, not_obs)
         f = force(state.agent_pos[:h], attract, w_att, state.entity_pos(), w_rep, self.field)
         k_noise = jax.random.fold_in(key, 1)
-        new = TaskState(target, heading, wait, follow)
-        return choose_action(k_noise, f, self.field, self.noise), new
+        act = choose_action(k_noise, f, self.field, self.noise)
+        if config.body_radius > 0:
+            speeds = agent_speeds(config)[:h]
+            blocked = blocked_moves(state.agent_pos, speeds, config)
+            leader = (one_hot_cols(follow.leader, a) > 0) & following[:, None]
+            by_leader = blocked_moves(state.agent_pos, speeds, config, only=leader)
+            act, side = avoid_bodies(act, f, blocked, hstate.side, by_leader)
+        else:
+            side = hstate.side
+        return act, TaskState(target, heading, wait, follow, side)
 
     def leaders(self, hstate: TaskState, state: GameState, config: GameConfig):
         f = hstate.follow.leader

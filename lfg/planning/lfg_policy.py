@@ -24,6 +24,7 @@ from lfg.planning.objectives import FollowRobot, LeadToGoal
 from lfg.planning.task import TaskSpec
 
 TARGETS = ("closest", "influential", "task")
+NO_FOLLOWER_RULES = ("lowest_index", "closest")
 # Unit displacement of each action, as (dx, dy) rows.
 _DELTA = jnp.array([[0.0, 0.0], [0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
 
@@ -87,6 +88,9 @@ class LFGPolicy(eqx.Module):
             to influence its target and heads for the point `lead` steps ahead of it
             instead (the "pursuer" of the paper's policy names). 0 disables.
         lead: steps ahead of the target human the robot aims for when pursuing.
+        no_followers: whom "influential" targets when no human has a follower:
+            "lowest_index" (the graph's tie-break: human 0, the paper's rule read
+            literally) or "closest" (the human nearest the robot).
     """
 
     params: Any
@@ -97,10 +101,16 @@ class LFGPolicy(eqx.Module):
     vel_decay: float = eqx.field(static=True, default=0.2)
     flat: float = eqx.field(static=True, default=0.01)
     lead: float = eqx.field(static=True, default=20.0)
+    no_followers: str = eqx.field(static=True, default="lowest_index")
 
     def __check_init__(self) -> None:
         if self.target not in TARGETS:
             raise LfgError("target", f"unknown target rule {self.target!r}; allowed {TARGETS}")
+        if self.no_followers not in NO_FOLLOWER_RULES:
+            raise LfgError(
+                "no_followers",
+                f"unknown rule {self.no_followers!r}; allowed {list(NO_FOLLOWER_RULES)}",
+            )
         if not isinstance(self.horizon, int) or self.horizon < 1:
             raise LfgError(
                 "k", f"the planning horizon k must be an integer >= 1, got {self.horizon!r}"
@@ -150,7 +160,12 @@ class LFGPolicy(eqx.Module):
         # Cooperative: ignore humans already bound for g* (paper Fig. 6d).
         goal = task.optimal_goal[:, None] if task.kind == "cooperative" else jnp.asarray(-1)
         best = most_influential_leader_unchecked(
-            leader, config.n_agents, exclude_goal=goal, exclude_mask=exclude, w=w
+            leader,
+            config.n_agents,
+            exclude_goal=goal,
+            exclude_mask=exclude,
+            w=w,
+            min_followers=1 if self.no_followers == "closest" else 0,
         )
         fallback = self.choose_target_closest(state, config)
         return jnp.where(best >= 0, best, fallback).astype(jnp.int32)

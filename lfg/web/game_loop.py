@@ -319,6 +319,7 @@ class Engine:
         Concurrent callers for the same team share one compilation.
         """
         k = (team.game_config(), team.people, team.sim_model if team.sim_humans else None)
+        k = (*k, team.humans)
         k = (*k, team.robot, team.robot_task)
         if k not in self._warm:
             loop = asyncio.get_running_loop()
@@ -645,7 +646,7 @@ class Engine:
         key = jax.random.PRNGKey(seed)
         k0, kh, kr, kt, key = jax.random.split(key, 5)
         state = jax.tree.map(lambda x: x[..., None], reset(k0, config))
-        humans = make_sim_humans(team.sim_model) if team.sim_humans else None
+        humans = make_sim_humans(team.sim_model, team.humans) if team.sim_humans else None
         robot = make_robot(team.robot) if team.robot is not None else None
         hstate = rstate = None
         task = make_task(team, kt)
@@ -780,6 +781,6 @@ def check_team(team: TeamConfig) -> None:
     if team.robot is not None:
         make_robot(team.robot)
     if team.sim_humans:
-        make_sim_humans(team.sim_model)
+        make_sim_humans(team.sim_model, team.humans)
     if team.people < 1:
         raise LfgError("people", "a browser game needs at least one person")

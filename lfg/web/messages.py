@@ -129,6 +129,7 @@ class StudyCreate(_Strict):
     people: Annotated[int, Field(ge=1, le=8)] = 2
     sim_humans: Annotated[int, Field(ge=0, le=7)] = 0
     sim_model: Annotated[str, Field(max_length=40)] = "assigned"
+    humans: Annotated[str, Field(max_length=40, pattern=r"^[A-Za-z0-9_-]+$")] = "default"
     robot: Annotated[str, Field(max_length=40)] | None = None
     robot_task: Literal["free", "adversarial", "cooperative", "edge"] = "free"
     n_goals: Annotated[int, Field(ge=1, le=8)] = 2

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 from lfg.errors import LfgError
-from lfg.humans import AssignedLeaderHumans, TaskHumans
+from lfg.humans.presets import HumanPreset, load_humans
 from lfg.planning.baselines import ToFarthestGoal, ToGoalFarthestPlayer, ToOnePlayer, ToTargetGoal
 from lfg.planning.policy import RandomRobot, RobotPolicy, StayRobot
 
@@ -26,9 +26,10 @@ _ROBOTS: dict[str, Callable[[], RobotPolicy]] = {
     "to_goal_farthest_player": ToGoalFarthestPlayer,
 }
 # "assigned": moves toward its assigned leader (paper Sec. III-A); "task": the Sec. V model.
-_SIM_HUMANS: dict[str, Callable[[], Any]] = {
-    "assigned": AssignedLeaderHumans,
-    "task": TaskHumans,
+# Each is built from a human-model preset (`lfg.humans.presets`).
+_SIM_HUMANS: dict[str, Callable[[HumanPreset], Any]] = {
+    "assigned": HumanPreset.assigned,
+    "task": lambda preset: preset.humans,
 }
 
 
@@ -54,8 +55,9 @@ def make_robot(name: str) -> RobotPolicy:
     return _ROBOTS[name]()
 
 
-def make_sim_humans(name: str) -> Any:
-    """The simulated-human model registered as `name` (a `lfg.humans.HumanModel`)."""
+def make_sim_humans(name: str, humans: str | HumanPreset | None = None) -> Any:
+    """The simulated-human model registered as `name` (a `lfg.humans.HumanModel`), built
+    from the preset or JSON file `humans` (default: the `default` preset)."""
     if name not in _SIM_HUMANS:
         raise LfgError("sim_model", f"unknown model {name!r}; allowed {sim_model_names()}")
-    return _SIM_HUMANS[name]()
+    return _SIM_HUMANS[name](load_humans(humans))

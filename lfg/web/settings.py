@@ -23,6 +23,8 @@ class TeamConfig:
         people: real participants per game (browsers), >= 1. Paper Sec. III-A: 2.
         sim_humans: simulated humans added after the people.
         sim_model: simulated-human model name (see `lfg.web.robots.SIM_HUMANS`).
+        humans: the human-model preset or JSON file the simulated humans are built from
+            (`lfg.humans.presets`); its body radius is the game's unless `game` sets one.
         robot: robot policy name (see `lfg.web.robots.robot_names`), or None for no robot.
         robot_task: what the robot is asked to do (`lfg.planning.task.TASK_KINDS`): "free",
             "adversarial", "cooperative" (g* drawn per game, known only to the robot) or
@@ -35,6 +37,7 @@ class TeamConfig:
     people: int = 2
     sim_humans: int = 0
     sim_model: str = "assigned"
+    humans: str = "default"
     robot: str | None = None
     robot_task: str = "free"
     n_goals: int = 2
@@ -58,6 +61,9 @@ class TeamConfig:
 
         if self.robot_task not in TASK_KINDS:
             raise LfgError("robot_task", f"unknown {self.robot_task!r}; allowed {TASK_KINDS}")
+        from lfg.humans.presets import load_humans
+
+        load_humans(self.humans)  # a bad preset name or file fails now
         bad = set(self.game) & _TEAM_OWNED
         if bad:
             raise LfgError("game", f"{sorted(bad)} are set by the team fields, not `game`")
@@ -69,8 +75,10 @@ class TeamConfig:
 
     def game_config(self) -> GameConfig:
         """The `GameConfig` of every game of this team."""
+        from lfg.humans.presets import load_humans
+
         try:
-            return GameConfig(
+            config = GameConfig(
                 n_humans=self.n_humans,
                 n_goals=self.n_goals,
                 has_robot=self.robot is not None,
@@ -79,6 +87,7 @@ class TeamConfig:
             )
         except TypeError as e:  # an unknown GameConfig field
             raise LfgError("game", str(e)) from None
+        return config if "body_radius" in self.game else load_humans(self.humans).game(config)
 
     def kinds(self) -> list[str]:
         """Agent kinds in index order: "person", "sim", then "robot"."""

@@ -1,4 +1,5 @@
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -6,6 +7,8 @@ import pytest
 
 from lfg.experiments.backend import LocalBackend, RayBackend
 from lfg.experiments.reproduce import ReproduceConfig, Sizes, reproduce
+
+PAPER_SECTIONS = ("training", "table1", "real", "fig7", "tables", "animations")
 from lfg.experiments.tasks import run_policy_job
 
 TINY = Sizes(
@@ -22,6 +25,11 @@ TINY = Sizes(
     real_max_games=1,
     real_scenes=("zara01",),
     max_steps=60,
+    claims_adversarial_games=2,
+    claims_cooperative_games=2,
+    claims_edge_tasks=1,
+    claims_presets=("default", "v1"),
+    sweeps=("follow_goal_share",),
 )
 ETH = Path(__file__).resolve().parents[3] / "shared" / "data" / "eth-ucy"
 
@@ -33,7 +41,7 @@ def test_short_reproduction_writes_every_section(tmp_path):
         sizes_override=TINY,
         eth_ucy=ETH if ETH.is_dir() else None,
     )
-    res = reproduce(cfg)
+    res = reproduce(cfg, PAPER_SECTIONS)
     md = (tmp_path / "report.md").read_text()
     for title in (
         "Fig. 5",
@@ -63,8 +71,52 @@ def test_short_reproduction_writes_every_section(tmp_path):
     assert {c["kind"] for c in cells.values()} == {"adversarial", "cooperative"}
     assert "<script" not in (tmp_path / "report.html").read_text()
     # A second run resumes: every section comes from its cache, with the same numbers.
-    again = reproduce(cfg)
+    again = reproduce(cfg, PAPER_SECTIONS)
     assert again["table1"] == res["table1"] and again["tables"] == res["tables"]
+
+
+def fake_policy_job(kind, n, m, games, seed, policy, model, k, steps, humans=None, planner=None):
+    """A stand-in for a played job: per-game results that depend on every argument."""
+    rng = np.random.default_rng(
+        abs(hash((kind, n, m, seed, policy, str(humans), str(planner)))) % 2**32
+    )
+    bonus = 40 if policy.startswith("LFG") else 0
+    return {
+        "game_time": (rng.integers(100, 300, games) + bonus).tolist(),
+        "success": (rng.random(games) < (0.5 if bonus else 0.3)).tolist(),
+        "captured": [0] * games,
+    }
+
+
+def fake_edge_job(model, n_tasks, seed, steps, humans, k):
+    rng = np.random.default_rng(seed)
+    return {"LFG": (rng.random(n_tasks) + 1).tolist(), "random": rng.random(n_tasks).tolist()}
+
+
+def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, monkeypatch):
+    import lfg.experiments.claims as claims
+    import lfg.experiments.tasks as tasks
+
+    monkeypatch.setattr(tasks, "run_policy_job", fake_policy_job)
+    monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
+    sizes = replace(TINY, claims_edge_tasks=5, claims_adversarial_games=8)
+    cfg = ReproduceConfig(out=tmp_path, use_shipped_model=True, sizes_override=sizes)
+    res = reproduce(cfg, ("ablations", "claims"))
+    assert set(res["claims"]["presets"]) == {"default", "v1"}
+    v = res["claims"]["presets"]["v1"]["verdicts"]
+    assert set(v) == {"adversarial", "cooperative", "edge"} and v["edge"]["holds"]
+    assert set(res["ablations"]["cells"]) == {"adversarial:4:2", "cooperative:4:3"}
+    md = (tmp_path / "report.md").read_text()
+    assert "claims under other human models" in md and "ablations" in md
+    assert "sensitivity" not in res and "Sensitivity of" not in md  # only when asked for
+    # The sweep joins the same report, beside the cached sections.
+    sens = reproduce(cfg, ("sensitivity",))
+    points = sens["sensitivity"]["sweeps"][0]["points"]
+    assert [p["value"] for p in points] == [0.25, 0.5, 0.75]
+    assert sum(p["default"] for p in points) == 1
+    assert "claims" in sens and (tmp_path / "sensitivity.png").stat().st_size > 0
+    md = (tmp_path / "report.md").read_text()
+    assert "Sensitivity of" in md and "follow_goal_share: [" in md
 
 
 def test_ray_backend_gives_the_local_results():

@@ -141,6 +141,7 @@ def test_batched_step_matches_numpy_reference():
                 c.needed,
                 c.end_on,
                 c.max_steps,
+                c.body_radius,
             )
             ref[b] = [p, g, al, t, d]
     for b in range(n):

@@ -1,3 +1,5 @@
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -108,7 +110,7 @@ def test_waiting_humans_are_patient_while_another_walks_to_their_goal():
         hum = TaskHumans(patient_when_joined=patient)
         hs = hum.init(jax.random.key(0), s, c)
         assert hs.wait.shape == (3, 2) and int(hs.target[0]) == 0
-        hs = type(hs)(hs.target, hs.heading.at[1].set(jnp.array([-1.0, 0.0])), hs.wait, hs.follow)
+        hs = dataclasses.replace(hs, heading=hs.heading.at[1].set(jnp.array([-1.0, 0.0])))
         s1 = type(s)(**{**s.__dict__, "agent_vel": s.agent_vel.at[1].set(jnp.array([-1.0, 0.0]))})
         _, hs1 = hum.act(jax.random.key(1), hs, s1, c)
         assert int(hs1.wait[0, 0]) == (1 if grows else 0)

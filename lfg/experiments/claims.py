@@ -1,0 +1,250 @@
+"""The paper's claims about the robot, checked under other human models and settings.
+
+A *design* is the small set of games each check plays: one adversarial cell, two
+cooperative cells (few and many goals, so "an advantage that grows with m" can be seen),
+and the edge task. `run_design` plays it for one human model; `verdicts` turns its numbers
+into one verdict per claim, each with the paired test it rests on. The reproduction runs it
+for every preset (section "claims") and along every sweep of the human settings (section
+"sensitivity").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lfg.experiments.stats import paired_difference, paired_rate_difference
+
+LFG_ROWS = ("LFG_closest_pursuer", "LFG_influential_pursuer")
+ADVERSARIAL_BASELINES = ("random", "to_one_pursuer", "to_farthest_goal")
+CLAIMS = {
+    "adversarial": "LFG beats random, to_one_pursuer and to_farthest_goal (adversarial)",
+    "cooperative": "LFG is competitive with to_target_goal, with an advantage growing with m",
+    "edge": "w_{i,r} is higher for LFG than for random (Fig. 7)",
+}
+
+
+@dataclass(frozen=True)
+class Design:
+    """What one claims check plays (paired seeds: every policy sees the same games)."""
+
+    adversarial: tuple[tuple[int, int], ...] = ((4, 2),)
+    cooperative: tuple[tuple[int, int], ...] = ((4, 2), (4, 5))
+    adversarial_games: int = 30
+    cooperative_games: int = 60
+    edge_tasks: int = 4
+    seed: int = 7000  # fresh seeds: not the tables' (100 n + m)
+
+
+def design_jobs(
+    design: Design, model_path: str, humans: dict[str, Any], horizon: int, max_steps: int
+) -> tuple[list[tuple], list[tuple[str, int, int, str]]]:
+    """The `run_policy_job` argument tuples of a design, and their (kind, n, m, policy) keys."""
+    jobs, keys = [], []
+    for n, m in design.adversarial:
+        for pol in (*LFG_ROWS, *ADVERSARIAL_BASELINES):
+            seed = design.seed + 100 * n + m
+            jobs.append(
+                (
+                    "adversarial",
+                    n,
+                    m,
+                    design.adversarial_games,
+                    seed,
+                    pol,
+                    model_path,
+                    horizon,
+                    max_steps,
+                    humans,
+                )
+            )
+            keys.append(("adversarial", n, m, pol))
+    for n, m in design.cooperative:
+        for pol in (*LFG_ROWS, "to_target_goal"):
+            seed = design.seed + 100 * n + m
+            jobs.append(
+                (
+                    "cooperative",
+                    n,
+                    m,
+                    design.cooperative_games,
+                    seed,
+                    pol,
+                    model_path,
+                    horizon,
+                    max_steps,
+                    humans,
+                )
+            )
+            keys.append(("cooperative", n, m, pol))
+    return jobs, keys
+
+
+def run_edge_job(
+    model_path: str, n_tasks: int, seed: int, steps: int, humans: dict[str, Any], horizon: int
+) -> dict[str, list[float]]:
+    """The edge task for LFG_edge and random: each task's mean w_{i,r}."""
+    from lfg.experiments.edge import run_edge_task
+    from lfg.experiments.tasks import _load
+    from lfg.humans.presets import from_dict
+    from lfg.planning.registry import make_policy
+
+    model = _load(model_path)
+    pols = {
+        "LFG": make_policy("LFG_edge", "edge", model, horizon=horizon),
+        "random": make_policy("random", "edge"),
+    }
+    res = run_edge_task(
+        model, pols, n_tasks=n_tasks, seed=seed, steps=steps, humans=from_dict(humans)
+    )
+    import jax
+
+    jax.clear_caches()
+    return {k: v.w_ir.mean(axis=1).tolist() for k, v in res.items()}
+
+
+def collect(keys: list[tuple], results: list[dict], edge: dict[str, list[float]]) -> dict:
+    """Per-game results of a design: {"cells": {"kind:n:m": {policy: per-game}}, "edge"}."""
+    cells: dict[str, dict[str, Any]] = {}
+    for (kind, n, m, pol), r in zip(keys, results, strict=True):
+        c = cells.setdefault(f"{kind}:{n}:{m}", {"kind": kind, "n": n, "m": m, "raw": {}})
+        c["raw"][pol] = r
+    return {"cells": cells, "edge": edge}
+
+
+def _adversarial(cells: list[dict]) -> dict[str, Any]:
+    per_cell = []
+    for c in cells:
+        raw = c["raw"]
+        best = None
+        for lfg in LFG_ROWS:
+            tests = {
+                b: paired_difference(np.array(raw[lfg]["game_time"]), np.array(raw[b]["game_time"]))
+                for b in ADVERSARIAL_BASELINES
+            }
+            wins = all(t["mean"] > 0 and t["significant"] for t in tests.values())
+            worst = min(tests.values(), key=lambda t: t["mean"])
+            row = {
+                "policy": lfg,
+                "beats_all": wins,
+                "worst_margin": worst["mean"],
+                "worst_p": max(t["p_ttest"] for t in tests.values()),
+                "tests": {b: {"mean": t["mean"], "p": t["p_ttest"]} for b, t in tests.items()},
+            }
+            if best is None or (row["beats_all"], row["worst_margin"]) > (
+                best["beats_all"],
+                best["worst_margin"],
+            ):
+                best = row
+        per_cell.append({"cell": f"{c['n']}:{c['m']}", **best})
+    holds = sum(r["beats_all"] for r in per_cell)
+    return {"holds": holds == len(per_cell), "cells_holding": holds, "cells": per_cell}
+
+
+def _cooperative(cells: list[dict]) -> dict[str, Any]:
+    per_cell = []
+    for c in sorted(cells, key=lambda c: c["m"]):
+        raw = c["raw"]
+        tests = {
+            lfg: paired_rate_difference(
+                np.array(raw[lfg]["success"]), np.array(raw["to_target_goal"]["success"])
+            )
+            for lfg in LFG_ROWS
+        }
+        lfg, t = max(tests.items(), key=lambda kv: kv[1]["mean"])
+        # Competitive: not significantly worse than to_target_goal.
+        competitive = not (t["mean"] < 0 and t["significant"])
+        per_cell.append(
+            {
+                "m": c["m"],
+                "policy": lfg,
+                "difference": t["mean"],
+                "p": t["p_mcnemar"],
+                "competitive": competitive,
+            }
+        )
+    diffs = [r["difference"] for r in per_cell]
+    ms = [r["m"] for r in per_cell]
+    slope = float(np.polyfit(ms, diffs, 1)[0]) if len(set(ms)) > 1 else float("nan")
+    competitive = all(r["competitive"] for r in per_cell)
+    return {
+        "holds": competitive and slope > 0,
+        "competitive": competitive,
+        "slope_per_goal": slope,
+        "cells": per_cell,
+    }
+
+
+def _edge(edge: dict[str, list[float]]) -> dict[str, Any]:
+    t = paired_difference(np.array(edge["LFG"]), np.array(edge["random"]))
+    return {
+        "holds": bool(t["mean"] > 0 and t["significant"]),
+        "difference": t["mean"],
+        "p": t["p_ttest"],
+        "lfg": float(np.mean(edge["LFG"])),
+        "random": float(np.mean(edge["random"])),
+    }
+
+
+def verdicts(result: dict[str, Any]) -> dict[str, Any]:
+    """One verdict per claim (`CLAIMS`) from `collect`'s output."""
+    cells = list(result["cells"].values())
+    return {
+        "adversarial": _adversarial([c for c in cells if c["kind"] == "adversarial"]),
+        "cooperative": _cooperative([c for c in cells if c["kind"] == "cooperative"]),
+        "edge": _edge(result["edge"]),
+    }
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One human setting and the values it is swept over (the default value included)."""
+
+    name: str  # a dotted field path of a preset's JSON, e.g. "follow_rule.range"
+    values: tuple[float, ...]
+
+
+SWEEPS = (
+    Sweep("body_radius", (0.0, 1.5, 3.0, 6.0)),
+    Sweep("follow_rule.range", (12.0, 23.1, 46.0)),
+    Sweep("follow_rule.align_cos", (0.0, 0.15, 0.5)),
+    Sweep("target_rule.weight", (0.0, 30.0, 120.0)),
+    Sweep("target_rule.leader_weight", (0.0, 100.0, 300.0)),
+    Sweep("follow_goal_share", (0.25, 0.5, 0.75)),
+    Sweep("target_rule.impatience", (0.5, 1.0, 2.0)),
+    Sweep("target_rule.hysteresis", (5.0, 20.0, 60.0)),
+)
+
+
+def with_setting(humans: dict[str, Any], name: str, value: float) -> dict[str, Any]:
+    """A copy of a preset's JSON with the dotted field `name` set to `value`."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in humans.items()}
+    *path, last = name.split(".")
+    d = out
+    for p in path:
+        d = d[p]
+    d[last] = value
+    return out
+
+
+def get_setting(humans: dict[str, Any], name: str) -> Any:
+    d = humans
+    for p in name.split("."):
+        d = d[p]
+    return d
+
+
+__all__ = [
+    "CLAIMS",
+    "SWEEPS",
+    "Design",
+    "Sweep",
+    "collect",
+    "design_jobs",
+    "get_setting",
+    "run_edge_job",
+    "verdicts",
+    "with_setting",
+]
