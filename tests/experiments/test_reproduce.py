@@ -8,8 +8,9 @@ import pytest
 from lfg.experiments.backend import LocalBackend, RayBackend
 from lfg.experiments.reproduce import ReproduceConfig, Sizes, reproduce
 
-PAPER_SECTIONS = ("training", "table1", "real", "fig7", "tables", "animations")
 from lfg.experiments.tasks import run_policy_job
+
+PAPER_SECTIONS = ("training", "table1", "real", "fig7", "tables", "animations")
 
 TINY = Sizes(
     train_games=8,
