@@ -7,7 +7,6 @@ import pytest
 
 from lfg.experiments.backend import LocalBackend, RayBackend
 from lfg.experiments.reproduce import ReproduceConfig, Sizes, reproduce
-
 from lfg.experiments.tasks import run_policy_job
 
 PAPER_SECTIONS = ("training", "table1", "real", "fig7", "tables", "animations")
