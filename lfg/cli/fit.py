@@ -72,6 +72,11 @@ def run_humans(args: argparse.Namespace) -> int:
             f"{r['sim_beta_at_weight']:+.3f} vs held-out {r['held_out_beta']:+.3f} "
             f"(se {r['held_out_se']:.3f})"
         )
+    for k, e in res["exits"].items():
+        print(
+            f"same exit, {k}: walking together {e['together']:.2f} ({e['n_together']} pairs), "
+            f"strangers from the same side {e['strangers']:.2f} ({e['n_strangers']} pairs)"
+        )
     if args.out:
         print(f"wrote {args.out} (use it with --humans {args.out})")
     return 0

@@ -264,3 +264,45 @@ def pair_samples(
         z = np.zeros(0)
         return PairSamples(z, z, np.zeros(0, bool))
     return PairSamples(np.concatenate(dist), np.concatenate(align), np.concatenate(together))
+
+
+def exit_agreement(tr: Tracks, near: float = 3.0) -> dict[str, float]:
+    """How often two people leave by the same side of the scene.
+
+    Each person's entry and exit is the side of the tracks' bounding box nearest its first
+    and last position. Returns the share of pairs walking together (`group`) that leave by
+    the same side, and the same share for strangers who entered by the same side and came
+    within `near` metres of each other, with both pair counts.
+    """
+    if tr.group is None:
+        raise LfgError("tracks", "exit agreement needs groups (real scenes)")
+    present = ~np.isnan(tr.pos[..., 0])
+    people = np.where(present.any(axis=0))[0]
+    first = np.array([tr.pos[np.argmax(present[:, p]), p] for p in people])
+    last = np.array([tr.pos[len(present) - 1 - np.argmax(present[::-1, p]), p] for p in people])
+    lo, hi = np.nanmin(tr.pos.reshape(-1, 2), 0), np.nanmax(tr.pos.reshape(-1, 2), 0)
+
+    def side(e: np.ndarray) -> np.ndarray:
+        d = np.stack([e[:, 0] - lo[0], hi[0] - e[:, 0], e[:, 1] - lo[1], hi[1] - e[:, 1]], 1)
+        return d.argmin(axis=1)
+
+    entry, exit_ = side(first), side(last)
+    grp = tr.group[people]
+    same_group, same_stranger = [], []
+    for a in range(len(people)):
+        for b in range(a + 1, len(people)):
+            both = present[:, people[a]] & present[:, people[b]]
+            if both.sum() < 3:
+                continue
+            if grp[a] >= 0 and grp[a] == grp[b]:
+                same_group.append(exit_[a] == exit_[b])
+                continue
+            gap = tr.pos[both, people[a]] - tr.pos[both, people[b]]
+            if np.hypot(gap[:, 0], gap[:, 1]).min() < near and entry[a] == entry[b]:
+                same_stranger.append(exit_[a] == exit_[b])
+    return {
+        "together": float(np.mean(same_group)) if same_group else float("nan"),
+        "n_together": len(same_group),
+        "strangers": float(np.mean(same_stranger)) if same_stranger else float("nan"),
+        "n_strangers": len(same_stranger),
+    }

@@ -23,6 +23,7 @@ CLAIMS = {
     "adversarial": "LFG beats random, to_one_pursuer and to_farthest_goal (adversarial)",
     "cooperative": "LFG is competitive with to_target_goal, with an advantage growing with m",
     "edge": "w_{i,r} is higher for LFG than for random (Fig. 7)",
+    "blocking": "(check, not a claim) to_one_pursuer is not significantly longer than random",
 }
 
 
@@ -188,13 +189,34 @@ def _edge(edge: dict[str, list[float]]) -> dict[str, Any]:
     }
 
 
+def _blocking(cells: list[dict]) -> dict[str, Any]:
+    """The v1 artifact: a robot that chases one human lengthened games by blocking it."""
+    per_cell = []
+    for c in cells:
+        raw = c["raw"]
+        t = paired_difference(
+            np.array(raw["to_one_pursuer"]["game_time"]), np.array(raw["random"]["game_time"])
+        )
+        per_cell.append(
+            {
+                "cell": f"{c['n']}:{c['m']}",
+                "difference": t["mean"],
+                "p": t["p_ttest"],
+                "longer": bool(t["mean"] > 0 and t["significant"]),
+            }
+        )
+    return {"holds": not any(r["longer"] for r in per_cell), "cells": per_cell}
+
+
 def verdicts(result: dict[str, Any]) -> dict[str, Any]:
     """One verdict per claim (`CLAIMS`) from `collect`'s output."""
     cells = list(result["cells"].values())
+    adv = [c for c in cells if c["kind"] == "adversarial"]
     return {
-        "adversarial": _adversarial([c for c in cells if c["kind"] == "adversarial"]),
+        "adversarial": _adversarial(adv),
         "cooperative": _cooperative([c for c in cells if c["kind"] == "cooperative"]),
         "edge": _edge(result["edge"]),
+        "blocking": _blocking(adv),
     }
 
 

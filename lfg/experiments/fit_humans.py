@@ -36,6 +36,7 @@ from lfg.data.pedestrians import (
     HumanScale,
     PairSamples,
     TurnSamples,
+    exit_agreement,
     pair_samples,
     tracks_from_scene,
     tracks_from_trajectory,
@@ -257,5 +258,6 @@ def fit_humans(
             "weight": w_all,
             "bound_only": bool(w_all == min(weights) and pooled_all.beta < min(sim_beta)),
         },
+        "exits": {k: exit_agreement(t) for k, t in tracks.items()},
         "preset": preset,
     }

@@ -180,6 +180,7 @@ class Run:
 
     def __init__(self, cfg: ReproduceConfig) -> None:
         self.cfg = cfg
+        self.results: dict[str, Any] = {}  # sections finished (or read back) so far
         self.out = Path(cfg.out)
         self.sections_dir = self.out / "sections"
         self.sections_dir.mkdir(parents=True, exist_ok=True)
@@ -560,11 +561,37 @@ def section_claims(run: Run) -> dict[str, Any]:
     names = list(run.cfg.sizes.claims_presets)
     if run.cfg.humans not in names:
         names.insert(0, run.cfg.humans)
-    presets = {
-        name: _play_design(run, design, load_humans(name).to_dict(), f"claims {name}")
-        for name in names
+    presets, sources = {}, {}
+    own = _claims_from_tables(run)
+    for name in names:
+        if name == run.cfg.humans and own is not None:
+            presets[name], sources[name] = own, "tables"
+        else:
+            presets[name] = _play_design(run, design, load_humans(name).to_dict(), f"claims {name}")
+            sources[name] = "design"
+    return {"design": asdict(design), "presets": presets, "sources": sources}
+
+
+def _claims_from_tables(run: Run) -> dict[str, Any] | None:
+    """The run's own human model needs no extra games: its claims are checked on the tables'
+    cells (full sizes, their seeds) and Fig. 7's tasks, when both sections ran."""
+    from lfg.experiments.claims import collect, verdicts
+
+    tables, fig7 = run.results.get("tables"), run.results.get("fig7")
+    if not tables or not fig7:
+        return None
+    cells = list(tables["cells"].values())
+    kinds = {c["kind"] for c in cells}
+    if kinds != {"adversarial", "cooperative"}:
+        return None
+    out = {
+        "cells": {
+            k: {f: c[f] for f in ("kind", "n", "m", "raw")} for k, c in tables["cells"].items()
+        },
+        "edge": {"LFG": fig7["LFG"]["per_task"], "random": fig7["random"]["per_task"]},
     }
-    return {"design": asdict(design), "presets": presets}
+    out["verdicts"] = verdicts(out)
+    return out
 
 
 def section_sensitivity(run: Run) -> dict[str, Any]:
@@ -603,7 +630,6 @@ ABLATIONS = {
         "": {},
         "flat off": {"flat": 0.0},
         "no followers: closest": {"no_followers": "closest"},
-        "flat off, no followers: closest": {"flat": 0.0, "no_followers": "closest"},
     },
 }
 
@@ -619,11 +645,25 @@ def section_ablations(run: Run) -> dict[str, Any]:
         ("adversarial", 4, 2, design.adversarial_games),
         ("cooperative", 4, 3, design.cooperative_games),
     ]
-    jobs, keys = [], []
+    # The full policies and random are the tables' rows when those cells were played (the
+    # tables' seeds and sizes); otherwise the design's.
+    tables = (run.results.get("tables") or {}).get("cells", {})
+    reuse = all(f"{k}:{n}:{m}" in tables for k, n, m, _ in cells)
+    if reuse:
+        cells = [
+            (k, n, m, tables[f"{k}:{n}:{m}"]["summary"]["random"]["n"]) for k, n, m, _ in cells
+        ]
+    jobs, keys, reused = [], [], {}
     for kind, n, m, games in cells:
-        seed = design.seed + 100 * n + m
+        seed = (run.cfg.seed + 100 * n + m) if reuse else design.seed + 100 * n + m
+        if reuse:
+            raw = tables[f"{kind}:{n}:{m}"]["raw"]
+            for pol in (*ABLATIONS, "random"):
+                reused[(kind, n, m, pol, "")] = raw[pol]
         for pol, variants in ABLATIONS.items():
             for label, planner in variants.items():
+                if reuse and not label:
+                    continue
                 jobs.append(
                     (
                         kind,
@@ -640,7 +680,7 @@ def section_ablations(run: Run) -> dict[str, Any]:
                     )
                 )
                 keys.append((kind, n, m, pol, label))
-        for base in ("random",):
+        for base in () if reuse else ("random",):
             jobs.append(
                 (
                     kind,
@@ -658,7 +698,8 @@ def section_ablations(run: Run) -> dict[str, Any]:
             keys.append((kind, n, m, base, ""))
     results = run.backend.map(run_policy_job, jobs, desc="ablations")
     out: dict[str, Any] = {}
-    for (kind, n, m, pol, label), r in zip(keys, results, strict=True):
+    pairs = list(zip(keys, results, strict=True)) + list(reused.items())
+    for (kind, n, m, pol, label), r in pairs:
         c = out.setdefault(f"{kind}:{n}:{m}", {"kind": kind, "n": n, "m": m, "rows": {}})
         c["rows"][f"{pol} ({label})" if label else pol] = r
     for c in out.values():
@@ -672,7 +713,7 @@ def section_ablations(run: Run) -> dict[str, Any]:
                 if label:
                     a, b = rows[f"{pol} ({label})"][metric], rows[pol][metric]
                     c["vs_full"][f"{pol} ({label})"] = diff(np.array(a), np.array(b))
-    return {"cells": out}
+    return {"cells": out, "source": "tables" if reuse else "design"}
 
 
 SECTION_FNS = {
@@ -708,6 +749,8 @@ def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = DEFAULT_SECTIONS) ->
                 results[name] = run.cached(name, lambda n=name: SECTION_FNS[n](run))
             elif (saved := run.saved(name)) is not None:
                 results[name] = saved
+            if name in results:
+                run.results[name] = results[name]
     finally:
         run.close()
     results["wall_s"] = round(time.perf_counter() - t0, 1)

@@ -251,23 +251,34 @@ def _claim_cell(v: dict[str, Any], claim: str) -> str:
         parts = [f"m={c['m']}: {c['difference']:+.2f} (p={c['p']:.2f})" for c in v["cells"]]
         comp = "competitive" if v["competitive"] else "significantly worse somewhere"
         return f"{mark} ({comp}; slope {v['slope_per_goal']:+.3f}/goal; " + "; ".join(parts) + ")"
+    if claim == "blocking":
+        parts = [f"{c['cell']}: {c['difference']:+.0f} (p={c['p']:.2f})" for c in v["cells"]]
+        return f"{mark} (to_one_pursuer - random: " + "; ".join(parts) + ")"
     return f"{mark} ({v['lfg']:.2f} vs {v['random']:.2f}, p={v['p']:.3f})"
 
 
 def _claims(rep: Report, r: dict[str, Any], sens: dict[str, Any] | None) -> None:
     from lfg.experiments.claims import CLAIMS
 
-    rep.heading("The paper's claims under other human models (fresh seeds)")
+    rep.heading("The paper's claims under other human models")
     d = r["design"]
+    own = [k for k, v in r.get("sources", {}).items() if v == "tables"]
     rep.text(
-        f"Each column plays the same design: adversarial cells {d['adversarial']} "
-        f"({d['adversarial_games']} games), cooperative cells {d['cooperative']} "
-        f"({d['cooperative_games']} games), the edge task ({d['edge_tasks']} tasks), on seeds "
-        "not used by the tables. 'LFG' is the better of LFG_closest_pursuer and "
+        (
+            f"The run's own human model ({', '.join(own)}) is checked on the tables above (every "
+            "cell, its seeds and sizes) and Fig. 7's tasks. "
+            if own
+            else ""
+        )
+        + f"The other columns play one design on fresh seeds: adversarial cells "
+        f"{d['adversarial']} ({d['adversarial_games']} games), cooperative cells "
+        f"{d['cooperative']} ({d['cooperative_games']} games), the edge task "
+        f"({d['edge_tasks']} tasks). 'LFG' is the better of LFG_closest_pursuer and "
         "LFG_influential_pursuer in each cell. Adversarial: LFG must have longer games than "
-        "each baseline, paired t-test p < 0.05. Cooperative: the LFG success rate minus "
-        "to_target_goal's (McNemar), competitive = not significantly lower, and the "
-        "difference must grow with m. Edge: per-task mean w_{i,r}, paired t-test."
+        "each baseline in every cell, paired t-test p < 0.05. Cooperative: the LFG success "
+        "rate minus to_target_goal's (McNemar); it holds when LFG is never significantly "
+        "worse, is significantly ahead at the most goals, and the difference rises with m. "
+        "Edge: per-task mean w_{i,r}, paired t-test. The last row checks the v1 artifact."
     )
     presets = r["presets"]
     header = ["claim", *presets]

@@ -79,3 +79,11 @@ def test_simulated_games_convert_to_metres_and_mark_followers():
     assert tr.pos[1, 0, 0] == pytest.approx(6 * 1.3 / 15)
     assert tr.together(np.array([0]), np.array([0]), np.array([1]))[0]
     assert tr.leader[0, 0] == -1  # a goal column is nobody
+
+
+def test_people_walking_together_share_their_exit_more_than_strangers():
+    from lfg.data.pedestrians import exit_agreement
+
+    e = exit_agreement(tracks_from_scene(scene_dir("zara01")))
+    assert e["n_together"] > 20 and e["n_strangers"] > 20
+    assert e["together"] > e["strangers"]

@@ -104,7 +104,7 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
     res = reproduce(cfg, ("ablations", "claims"))
     assert set(res["claims"]["presets"]) == {"default", "v1"}
     v = res["claims"]["presets"]["v1"]["verdicts"]
-    assert set(v) == {"adversarial", "cooperative", "edge"} and v["edge"]["holds"]
+    assert set(v) == {"adversarial", "cooperative", "edge", "blocking"} and v["edge"]["holds"]
     assert set(res["ablations"]["cells"]) == {"adversarial:4:2", "cooperative:4:3"}
     md = (tmp_path / "report.md").read_text()
     assert "claims under other human models" in md and "ablations" in md
@@ -134,3 +134,65 @@ def test_ray_backend_gives_the_local_results():
     assert not ray.is_initialized()
     assert remote == local
     assert np.asarray(local[0]["game_time"]).shape == (3,)
+
+
+def test_the_runs_own_model_is_checked_on_the_tables_and_ablations_reuse_their_rows(
+    tmp_path, monkeypatch
+):
+    import lfg.experiments.claims as claims
+    import lfg.experiments.tasks as tasks
+    from lfg.experiments.reproduce import Run, section_ablations, section_claims
+
+    calls = []
+
+    def counting_job(*args):
+        calls.append(args)
+        return fake_policy_job(*args)
+
+    monkeypatch.setattr(tasks, "run_policy_job", counting_job)
+    monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
+    sizes = replace(TINY, claims_presets=("default",))
+    run = Run(ReproduceConfig(out=tmp_path, use_shipped_model=True, sizes_override=sizes))
+    pols = {
+        "adversarial": (
+            "LFG_closest_pursuer",
+            "LFG_influential_pursuer",
+            "random",
+            "to_one_pursuer",
+            "to_farthest_goal",
+        ),
+        "cooperative": (
+            "LFG_closest_pursuer",
+            "LFG_influential_pursuer",
+            "random",
+            "to_target_goal",
+            "to_goal_farthest_player",
+        ),
+    }
+    cells = {}
+    for kind, n, m in (
+        ("adversarial", 4, 2),
+        ("adversarial", 3, 2),
+        ("cooperative", 4, 3),
+        ("cooperative", 4, 5),
+    ):
+        raw = {p: fake_policy_job(kind, n, m, 12, 1, p, None, 20, 60) for p in pols[kind]}
+        cells[f"{kind}:{n}:{m}"] = {
+            "kind": kind,
+            "n": n,
+            "m": m,
+            "raw": raw,
+            "summary": {"random": {"n": 12}},
+        }
+    run.results = {
+        "tables": {"cells": cells},
+        "fig7": {"LFG": {"per_task": [0.8, 0.7, 0.9]}, "random": {"per_task": [0.1, 0.2, 0.1]}},
+    }
+    res = section_claims(run)
+    assert res["sources"] == {"default": "tables"} and not calls
+    assert len(res["presets"]["default"]["verdicts"]["adversarial"]["cells"]) == 2
+    abl = section_ablations(run)
+    assert abl["source"] == "tables" and len(calls) == 6  # three variants in two cells
+    assert all(c[3] == 12 for c in calls)  # the tables' games and seeds
+    row = abl["cells"]["adversarial:4:2"]["rows"]
+    assert row["random"] == cells["adversarial:4:2"]["raw"]["random"]
