@@ -575,7 +575,7 @@ def section_claims(run: Run) -> dict[str, Any]:
 def _claims_from_tables(run: Run) -> dict[str, Any] | None:
     """The run's own human model needs no extra games: its claims are checked on the tables'
     cells (full sizes, their seeds) and Fig. 7's tasks, when both sections ran."""
-    from lfg.experiments.claims import collect, verdicts
+    from lfg.experiments.claims import verdicts
 
     tables, fig7 = run.results.get("tables"), run.results.get("fig7")
     if not tables or not fig7:
