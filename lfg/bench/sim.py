@@ -19,14 +19,16 @@ from lfg.humans.leaders import sample_leaders
 
 @partial(jax.jit, static_argnums=(3, 4, 5))
 def _run(key, state, hstate, humans, config, n_steps):
+    # The humans' memory is carried as in `lfg.game.rollout.play`: a bench that dropped
+    # it let XLA skip computing it, and measured a cheaper step than any rollout runs.
     def one(carry, _):
-        state, key = carry
-        key, k = jax.random.split(key)
-        acts, _ = humans.act(k, hstate, state, config)
+        state, hstate, key = carry
+        key, k, _ = jax.random.split(key, 3)  # as `play` splits it: the same games
+        acts, hstate = humans.act(k, hstate, state, config)
         live = (~state.done).sum()
-        return (step(state, acts, config), key), live
+        return (step(state, acts, config), hstate, key), live
 
-    (state, _), live = jax.lax.scan(one, (state, key), None, length=n_steps)
+    (state, _, _), live = jax.lax.scan(one, (state, hstate, key), None, length=n_steps)
     return state, live.sum()
 
 

@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 
 from lfg.game.actions import DOWN, LEFT, N_ACTIONS, RIGHT, STAY, UP
+from lfg.game.fuse import once
 
 HEAD_ON = 0.25
 
@@ -83,4 +84,8 @@ def avoid_bodies(
     if by_leader is not None:
         step_aside = jnp.where(_is_blocked(by_leader, a), STAY, step_aside)
     action = jnp.where(stuck, step_aside, a).astype(jnp.int32)
-    return action, jnp.where(stuck, step_aside, STAY).astype(jnp.int32)
+    memory = jnp.where(stuck, step_aside, STAY).astype(jnp.int32)
+    # One array out, not two: XLA:CPU would recompute the whole chain (forces, blocked
+    # moves) once for each output, which made a simulated step about 3x slower.
+    both = once(action * N_ACTIONS + memory, N_ACTIONS * N_ACTIONS)
+    return both // N_ACTIONS, both % N_ACTIONS

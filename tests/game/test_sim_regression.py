@@ -12,6 +12,7 @@ Regenerate only for an intended change of behaviour:
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 from pathlib import Path
@@ -77,18 +78,18 @@ def _rollout(name: str, seed: int) -> dict[str, np.ndarray]:
     }
 
 
-def _bench_rollout() -> dict[str, np.ndarray]:
-    """The bench's own loop (`lfg.bench.sim._run`), as `lfg bench sim` runs it."""
+def test_the_bench_loop_plays_the_rollouts_games():
+    """`lfg bench sim`'s loop (`lfg.bench.sim._run`) is `play` with the humans' memory."""
     config = GameConfig(n_humans=6, n_goals=4, max_steps=10**9)
     key = jax.random.key(3)
     state = reset_batch(key, config, N_GAMES)
     hstate = AssignedState(sample_leaders(jax.random.fold_in(key, 1), 6, 4, N_GAMES))
-    final, live = _run(key, state, hstate, AssignedLeaderHumans(), config, N_STEPS)
-    return {
-        "final_pos": np.asarray(final.agent_pos),
-        "live": np.asarray(live),
-        "digest": np.asarray(_digest(*jax.tree.leaves(final))),
-    }
+    humans = AssignedLeaderHumans()
+    final, live = _run(jax.random.split(key, 3)[2], state, hstate, humans, config, N_STEPS)
+    # `play` stops at max_steps; the positions after N_STEPS steps do not depend on it.
+    tr = play(key, state, dataclasses.replace(config, max_steps=N_STEPS), humans, hstate=hstate)
+    np.testing.assert_array_equal(np.asarray(final.agent_pos), np.asarray(tr.final.agent_pos))
+    assert int(live) == int((np.asarray(tr.length) - 1).sum())
 
 
 def _all() -> dict[str, np.ndarray]:
@@ -96,8 +97,6 @@ def _all() -> dict[str, np.ndarray]:
     for i, name in enumerate(_cases()):
         for k, v in _rollout(name, seed=10 * i).items():
             out[f"{name}/{k}"] = v
-    for k, v in _bench_rollout().items():
-        out[f"bench/{k}"] = v
     return out
 
 
@@ -128,6 +127,3 @@ def test_rollouts_match_the_recorded_ones_exactly(name, reference):
     seed = 10 * list(_cases()).index(name)
     _compare(name, _rollout(name, seed), reference)
 
-
-def test_the_bench_loop_matches_its_recorded_run_exactly(reference):
-    _compare("bench", _bench_rollout(), reference)
