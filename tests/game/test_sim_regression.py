@@ -126,4 +126,3 @@ def _compare(prefix: str, got: dict[str, np.ndarray], reference) -> None:
 def test_rollouts_match_the_recorded_ones_exactly(name, reference):
     seed = 10 * list(_cases()).index(name)
     _compare(name, _rollout(name, seed), reference)
-
