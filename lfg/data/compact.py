@@ -3,18 +3,33 @@
 Real scenes are padded to the busiest window's number of people (seq_eth: 73 columns,
 4.4 people present on average), and a pairwise scorer pays for every column pair. A game
 whose agents are all among k columns scores the same on those k columns alone, since
-absent agents are never candidates. `width_groups` splits a dataset into parts of games
+absent agents are never candidates, for scorers marked `column_invariant` (a scorer
+whose numbers round differently on other shapes, and then flip at a tie, is not).
+`width_groups` splits a dataset into parts of games
 of similar width, each narrowed to its widest game.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
 from lfg.errors import LfgError
 
-__all__ = ["PART_ENTRIES", "PER_AGENT_META", "narrow_agents", "used_columns", "width_groups"]
+__all__ = [
+    "PART_ENTRIES",
+    "PER_AGENT_META",
+    "column_invariant",
+    "is_column_invariant",
+    "narrow_agents",
+    "used_columns",
+    "width_groups",
+]
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 # Compiling the scorers for one more shape costs about as much as scoring this many
 # entries. Measured on seq_eth: compiling the model, the three baselines and mFLICA for a
@@ -23,6 +38,18 @@ __all__ = ["PART_ENTRIES", "PER_AGENT_META", "narrow_agents", "used_columns", "w
 PART_ENTRIES = 4_000_000
 # Per-game metadata lists indexed by agent column (permuted with the columns).
 PER_AGENT_META = frozenset({"ped_ids", "agent_ids"})
+
+
+def column_invariant(scorer: F) -> F:
+    """Mark a scorer whose scores of a game do not depend on the agent columns the game
+    never uses (nor on their order), so that it may run on narrowed games."""
+    scorer.column_invariant = True  # type: ignore[attr-defined]
+    return scorer
+
+
+def is_column_invariant(scorer: Callable[..., Any]) -> bool:
+    """Whether `scorer` (a function, or a bound method of a marked one) is marked."""
+    return getattr(scorer, "column_invariant", False) is True
 
 
 def used_columns(ds: Dataset) -> list[np.ndarray]:

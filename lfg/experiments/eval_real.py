@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from lfg.data.compact import width_groups
+from lfg.data.compact import is_column_invariant, width_groups
 from lfg.data.dataset import Dataset
 from lfg.errors import LfgError
 from lfg.experiments.eval_common import (
@@ -549,21 +549,30 @@ def evaluate_real_result(
     coh = {name: np.zeros(4) for name in scorers}
     goal_rows = {name: np.zeros((len(steps), 4)) for name in [*scorers, "_position"]}
     n_people = 0
-    # Every count below is a sum over games, and a game scores the same on just the agent
-    # columns it uses: padded scenes score far fewer pairs this way.
-    for _, part in width_groups(ds):
-        for sl in chunks(part):
-            sub = part.select(sl)
-            gid = _group_ids(part, range(sl.start, sl.stop)) if has_groups else None
-            ex = _exit_examples(sub, steps)
-            n_people += int(ex["n_people"])
-            goal_rows["_position"] += _goal_counts(sub, None, ex, len(steps), method)
-            for name, fn in scorers.items():
-                w = run_scorer(fn, name, sub)
-                if gid is not None:
-                    coh[name] += _coherence_counts(sub, w, gid, method, stride)
-                goal_rows[name] += _goal_counts(sub, w, ex, len(steps), method)
-                del w
+    # Every count below is a sum over games. A column-invariant scorer scores a game the
+    # same on just the agent columns it uses, and padded scenes have far fewer pairs there;
+    # any other scorer runs on the whole games.
+    narrow = {k: fn for k, fn in scorers.items() if is_column_invariant(fn)}
+    whole = {k: fn for k, fn in scorers.items() if k not in narrow}
+    passes = ([(width_groups(ds), narrow)] if narrow else []) + (
+        [([(None, ds)], whole)] if whole else []
+    )
+    for k, (parts, group) in enumerate(passes):
+        count_people = k == 0
+        for _, part in parts:
+            for sl in chunks(part):
+                sub = part.select(sl)
+                gid = _group_ids(part, range(sl.start, sl.stop)) if has_groups else None
+                ex = _exit_examples(sub, steps)
+                if count_people:
+                    n_people += int(ex["n_people"])
+                    goal_rows["_position"] += _goal_counts(sub, None, ex, len(steps), method)
+                for name, fn in group.items():
+                    w = run_scorer(fn, name, sub)
+                    if gid is not None:
+                        coh[name] += _coherence_counts(sub, w, gid, method, stride)
+                    goal_rows[name] += _goal_counts(sub, w, ex, len(steps), method)
+                    del w
     summ = {k: _coherence_summary(v) for k, v in coh.items()}
     first = next(iter(summ.values()))
     return RealEvaluation(

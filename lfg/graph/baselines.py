@@ -31,6 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from lfg.data.compact import column_invariant
 from lfg.data.dataset import Dataset
 from lfg.errors import LfgError
 
@@ -144,6 +145,7 @@ def _candidate_pos(pos: jax.Array, goal_pos: jax.Array) -> jax.Array:
     return jnp.concatenate([pos, goals], axis=2)
 
 
+@column_invariant
 def heading_scores(
     ds: Dataset,
     window: int = 10,
@@ -233,6 +235,7 @@ def heading_terms(
     return motion, cos, dn
 
 
+@column_invariant
 def nearest_scores(ds: Dataset, dist_scale: float = 100.0) -> np.ndarray:
     """Proximity baseline: softmax of -distance / dist_scale over the candidates.
 

@@ -40,6 +40,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from lfg.data.compact import column_invariant
 from lfg.data.dataset import Dataset
 from lfg.errors import LfgError
 from lfg.graph.baselines import (
@@ -373,6 +374,7 @@ def mflica_factions(
 # ------------------------------------------------------------------------- scores
 
 
+@column_invariant
 def mflica_scores(ds: Dataset, settings: MflicaSettings | None = None) -> np.ndarray:
     """mFLICA's following network as leadership scores (the scores contract).
 

@@ -8,6 +8,7 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
+from lfg.data.compact import column_invariant
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
 from lfg.errors import LfgError
 from lfg.model import streaming
@@ -32,6 +33,7 @@ class LeadershipModel:
     def config(self) -> ModelConfig:
         return self.params.config
 
+    @column_invariant
     def scores(
         self,
         data: Dataset | None = None,

@@ -8,13 +8,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lfg.data.compact import PER_AGENT_META, narrow_agents, used_columns, width_groups
+from lfg.data.compact import (
+    PER_AGENT_META,
+    column_invariant,
+    is_column_invariant,
+    narrow_agents,
+    used_columns,
+    width_groups,
+)
 from lfg.data.dataset import PER_GAME_META, UNKNOWN_LEADER, Dataset
 from lfg.errors import LfgError
 from lfg.graph.baselines import (
     directional_correlation_scores,
     heading_scores,
     nearest_scores,
+    random_scores,
 )
 from lfg.graph.mflica import mflica_scores
 from lfg.model.checkpoint import load_model
@@ -100,13 +108,14 @@ def test_narrowing_keeps_leaders_groups_and_ids():
 
 @pytest.mark.parametrize(
     "scorer",
-    [heading_scores, nearest_scores, directional_correlation_scores, mflica_scores, "model"],
-    ids=["heading", "nearest", "directional_correlation", "mflica", "model"],
+    [heading_scores, nearest_scores, mflica_scores, "model"],
+    ids=["heading", "nearest", "mflica", "model"],
 )
 def test_scores_on_the_narrowed_games_are_the_full_scores(scorer):
     ds = padded_scene()
     if scorer == "model":
         scorer = load_model(MODELS / "sim3p.eqx").scores
+    assert is_column_invariant(scorer)
     full = np.asarray(scorer(ds))
     for games, part in width_groups(ds, part_entries=0):
         got = np.asarray(scorer(part))
@@ -120,6 +129,15 @@ def test_scores_on_the_narrowed_games_are_the_full_scores(scorer):
             np.testing.assert_allclose(mine, sub, atol=1e-6, rtol=1e-5)
             # Nothing leaks onto the columns a game never uses.
             assert not got[row][:, :n, n:w].any()
+
+
+def test_which_scorers_are_marked():
+    # Nagy's positive-delay criterion flips at ties that round differently on another
+    # shape (zara01: group coherence 0.2896 whole, 0.2894 narrowed), so it is not marked.
+    assert not is_column_invariant(directional_correlation_scores)
+    assert not is_column_invariant(random_scores)
+    assert not is_column_invariant(lambda d: d)
+    assert is_column_invariant(column_invariant(lambda d: d))
 
 
 def test_a_robot_or_a_full_width_dataset_is_one_part():
@@ -152,18 +170,25 @@ def test_evaluate_real_is_the_same_on_narrowed_games(monkeypatch):
     from lfg.experiments.evaluate import evaluate_real
 
     ds = padded_scene()
-    scorers = {"model": heading_scores, "nearest": nearest_scores}
-    calls = []
-    real_groups = eval_real.width_groups
+    # random_scores draws per score shape: unmarked, it must see the whole games.
+    scorers = {"model": heading_scores, "nearest": nearest_scores, "random": random_scores}
+    calls, widths = [], {}
+    real_groups, real_run = eval_real.width_groups, eval_real.run_scorer
 
     def spy(d):
         parts = real_groups(d, part_entries=0)
         calls.append([p.n_agents for _, p in parts])
         return parts
 
+    def run(fn, name, sub):
+        widths.setdefault(name, set()).add(sub.n_agents)
+        return real_run(fn, name, sub)
+
     monkeypatch.setattr(eval_real, "width_groups", spy)
+    monkeypatch.setattr(eval_real, "run_scorer", run)
     narrowed = evaluate_real(ds, scorers, horizons=(1, 5), stride=2)
     assert calls == [[1, 3, 5, 12]]
+    assert widths == {"model": {1, 3, 5, 12}, "nearest": {1, 3, 5, 12}, "random": {12}}
     monkeypatch.setattr(eval_real, "width_groups", lambda d: [(np.arange(d.n_games), d)])
     whole = evaluate_real(ds, scorers, horizons=(1, 5), stride=2)
     # Equal but for the order of float sums over games (chance and lift, ~1e-16).
