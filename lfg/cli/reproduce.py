@@ -48,12 +48,28 @@ def add_parser(sub) -> None:
         "(default: $LFG_COMPILE_CACHE or ~/.cache/lfg/xla)",
     )
     p.add_argument(
+        "--xla-opt-level",
+        default="1",
+        help="XLA's backend optimisation level for the run's workers, 0-3, or 'keep' "
+        "(leave XLA_FLAGS as it is); 1 (default) compiles faster than XLA's 2, same numbers",
+    )
+    p.add_argument(
         "--only",
         default=None,
         help="comma-separated sections: training,table1,real,fig7,tables,ablations,claims,"
         "sensitivity,transfer,animations (default: all but sensitivity and transfer)",
     )
     p.set_defaults(func=run)
+
+
+def _opt_level(value: str) -> int | None:
+    from lfg.errors import LfgError
+
+    if value == "keep":
+        return None
+    if value not in ("0", "1", "2", "3"):
+        raise LfgError("xla_opt_level", f"must be 0, 1, 2, 3 or 'keep', got {value!r}")
+    return int(value)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -81,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         cells=cells,
         games=args.games,
         compile_cache=None if args.compile_cache == "off" else args.compile_cache,
+        xla_opt_level=_opt_level(args.xla_opt_level),
     )
     res = reproduce(cfg, only)
     print(

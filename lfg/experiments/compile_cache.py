@@ -1,4 +1,5 @@
-"""JAX's persistent compilation cache for experiment runs (docs/reproduction.md).
+"""JAX's persistent compilation cache, and XLA's backend optimisation level, for
+experiment runs (docs/reproduction.md).
 
 At the paper's sizes most of a run's time is XLA compilation, not play, and the same
 programs compile again in each worker process, in later sections (the ablations replay
@@ -16,6 +17,8 @@ from pathlib import Path
 
 import jax
 from jax.experimental.compilation_cache import compilation_cache
+
+from lfg.errors import LfgError
 
 # Every program is kept, the small ones too: a job ends with `jax.clear_caches()`, so
 # without the disk cache the hundreds of little eager ops (broadcasts, concatenations) of
@@ -57,6 +60,45 @@ def enable_compile_cache(path: Path | str) -> Path:
     # JAX opens its cache once, at the first compile: make it look again.
     compilation_cache.reset_cache()
     return path
+
+
+# XLA:CPU's backend (LLVM) optimisation level. XLA's own default is 2; at 1 a reproduction
+# compiles about 25 % faster, plays as fast, and gives the same numbers (docs/reproduction.md;
+# tests/experiments/test_same_numbers.py plays recorded games at it).
+OPT_LEVELS = (0, 1, 2, 3)
+_OPT_FLAG = "--xla_backend_optimization_level"
+
+
+def with_opt_level(flags: str, level: int | None) -> str:
+    """An `XLA_FLAGS` string with the backend optimisation level set to `level` (any
+    earlier setting of it replaced); None: `flags` unchanged."""
+    if level is None:
+        return flags
+    if level not in OPT_LEVELS:
+        raise LfgError("xla_opt_level", f"must be one of {list(OPT_LEVELS)}, got {level!r}")
+    kept = [f for f in flags.split() if not f.startswith(_OPT_FLAG + "=")]
+    return " ".join([*kept, f"{_OPT_FLAG}={level}"])
+
+
+@contextmanager
+def backend_opt_level(level: int | None) -> Iterator[None]:
+    """XLA's backend optimisation level for processes started in the block (None: no
+    change); `XLA_FLAGS` is restored afterwards.
+
+    XLA reads `XLA_FLAGS` once, when a process first uses it: the level holds for worker
+    processes spawned in the block, and for this one only if it has not computed yet.
+    """
+    old = os.environ.get("XLA_FLAGS")
+    new = with_opt_level(old or "", level)
+    if new:
+        os.environ["XLA_FLAGS"] = new
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("XLA_FLAGS", None)
+        else:
+            os.environ["XLA_FLAGS"] = old
 
 
 _CONFIG = (

@@ -99,6 +99,9 @@ class ReproduceConfig:
         compile_cache: folder of JAX's persistent compilation cache, shared by the run's
             processes and later runs ("default": `compile_cache.default_cache_dir()`;
             None: off). Results do not depend on it.
+        xla_opt_level: XLA's backend (LLVM) optimisation level for the run's worker
+            processes (0-3; None: leave `XLA_FLAGS` as it is). 1 compiles about 25 %
+            faster than XLA's default 2 and gives the same numbers (docs/reproduction.md).
     """
 
     out: Path
@@ -115,6 +118,7 @@ class ReproduceConfig:
     games: int | None = None
     sizes_override: Sizes | None = None
     compile_cache: str | None = "default"
+    xla_opt_level: int | None = 1
 
     def __post_init__(self) -> None:
         from lfg.experiments.backend import BACKENDS
@@ -127,6 +131,15 @@ class ReproduceConfig:
             parse_cells(self.cells)
         if self.games is not None and (not isinstance(self.games, int) or self.games < 1):
             raise LfgError("games", f"must be an integer >= 1, got {self.games!r}")
+        from lfg.experiments.compile_cache import OPT_LEVELS
+
+        if self.xla_opt_level is not None and (
+            isinstance(self.xla_opt_level, bool) or self.xla_opt_level not in OPT_LEVELS
+        ):
+            raise LfgError(
+                "xla_opt_level",
+                f"must be one of {list(OPT_LEVELS)} or None, got {self.xla_opt_level!r}",
+            )
 
     @property
     def preset(self):
@@ -151,6 +164,7 @@ class ReproduceConfig:
         d.pop("ray_address")
         d.pop("sizes_override")
         d.pop("compile_cache")  # where compiled programs are kept, not what they compute
+        d.pop("xla_opt_level")  # how hard XLA optimises them: the same numbers (tested)
         d["eth_ucy"] = str(self.eth_ucy)
         d["sizes"] = asdict(self.sizes)
         d["humans"] = self.preset.to_dict()
@@ -1042,13 +1056,16 @@ def reproduce(cfg: ReproduceConfig, only: tuple[str, ...] = DEFAULT_SECTIONS) ->
         raise LfgError("sections", f"unknown {sorted(unknown)}; allowed {list(SECTIONS)}")
     if cfg.recipe not in ("cpu", "paper", "paper-tbptt"):
         raise LfgError("recipe", f"unknown recipe {cfg.recipe!r}; allowed cpu, paper, paper-tbptt")
-    from lfg.experiments.compile_cache import compile_cache, default_cache_dir
+    from lfg.experiments.compile_cache import backend_opt_level, compile_cache, default_cache_dir
 
     cache = cfg.compile_cache
     t0 = time.perf_counter()
     results: dict[str, Any] = {"config": cfg.fingerprint()}
     # The cache is set before any compile and before the workers spawn.
-    with compile_cache(default_cache_dir() if cache == "default" else cache):
+    with (
+        backend_opt_level(cfg.xla_opt_level),
+        compile_cache(default_cache_dir() if cache == "default" else cache),
+    ):
         run = Run(cfg)
         try:
             _run_sections(run, only, results)

@@ -3,8 +3,15 @@
 import os
 
 import jax
+import pytest
 
-from lfg.experiments.compile_cache import compile_cache, default_cache_dir
+from lfg.errors import LfgError
+from lfg.experiments.compile_cache import (
+    backend_opt_level,
+    compile_cache,
+    default_cache_dir,
+    with_opt_level,
+)
 from lfg.experiments.reproduce import Jobs, ReproduceConfig, Run, _run_queue
 
 
@@ -83,6 +90,33 @@ def test_the_default_cache_folder_follows_the_environment(monkeypatch, tmp_path)
 def test_the_compile_cache_is_not_part_of_the_fingerprint(tmp_path):
     a = ReproduceConfig(out=tmp_path, compile_cache=None).fingerprint()
     assert a == ReproduceConfig(out=tmp_path, compile_cache=str(tmp_path)).fingerprint()
+
+
+def test_the_opt_level_flag_is_set_replaced_and_restored(monkeypatch, capsys):
+    flag = "--xla_backend_optimization_level"
+    assert with_opt_level("", 1) == f"{flag}=1"
+    assert with_opt_level(f"--a=1 {flag}=3 --b", 0) == f"--a=1 --b {flag}=0"
+    assert with_opt_level("--a=1", None) == "--a=1"
+    with pytest.raises(LfgError) as e:
+        with_opt_level("", 7)
+    assert e.value.field == "xla_opt_level"
+    monkeypatch.setenv("XLA_FLAGS", "--a=1")
+    with backend_opt_level(2):
+        assert os.environ["XLA_FLAGS"] == f"--a=1 {flag}=2"
+    assert os.environ["XLA_FLAGS"] == "--a=1"
+    monkeypatch.delenv("XLA_FLAGS")
+    with backend_opt_level(1):
+        assert os.environ["XLA_FLAGS"] == f"{flag}=1"
+    assert "XLA_FLAGS" not in os.environ
+    a = ReproduceConfig(out="x", xla_opt_level=None).fingerprint()
+    assert a == ReproduceConfig(out="x", xla_opt_level=1).fingerprint()
+    with pytest.raises(LfgError) as e:
+        ReproduceConfig(out="x", xla_opt_level=4)
+    assert e.value.field == "xla_opt_level"
+    from lfg.cli.main import main
+
+    assert main(["reproduce", "--xla-opt-level", "fast", "--out", "x"]) == 2
+    assert "xla_opt_level" in capsys.readouterr().err
 
 
 def test_bench_job_profiles_a_planner_job_and_refuses_bad_input(capsys):

@@ -6,9 +6,11 @@ exactly, and a compile cache (cold or warm) changes nothing. (The cooperative pl
 decisions are held to recorded ones by tests/planning/test_plan_regression.py.)
 """
 
+import multiprocessing
+
 import pytest
 
-from lfg.experiments.compile_cache import compile_cache
+from lfg.experiments.compile_cache import backend_opt_level, compile_cache
 from lfg.experiments.tasks import run_cell_job
 from lfg.models import shipped_model_path
 
@@ -55,3 +57,19 @@ def test_the_compile_cache_changes_no_result(tmp_path):
         warm = _play(*job)
     assert cold == warm
     _assert_recorded(warm)
+
+
+def test_the_reproductions_opt_level_changes_no_result():
+    # XLA reads the level when a process starts it, so the job runs in a fresh worker, as
+    # `lfg reproduce`'s jobs do.
+    ctx = multiprocessing.get_context("spawn")
+    with backend_opt_level(1), ctx.Pool(1) as pool:
+        flags, played = pool.apply(_play_with_flags, JOBS[0])
+    assert "--xla_backend_optimization_level=1" in flags.split()
+    _assert_recorded(played)
+
+
+def _play_with_flags(*job):
+    import os
+
+    return os.environ.get("XLA_FLAGS", ""), _play(*job)
