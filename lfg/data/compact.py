@@ -5,8 +5,8 @@ Real scenes are padded to the busiest window's number of people (seq_eth: 73 col
 whose agents are all among k columns scores the same on those k columns alone, since
 absent agents are never candidates, for scorers marked `column_invariant` (a scorer
 whose numbers round differently on other shapes, and then flip at a tie, is not).
-`width_groups` splits a dataset into parts of games
-of similar width, each narrowed to its widest game.
+`width_groups` splits a dataset into parts of games of similar width, each narrowed to
+its widest game.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 # Compiling the scorers for one more shape costs about as much as scoring this many
 # entries. Measured on seq_eth: compiling the model, the three baselines and mFLICA for a
 # new shape takes about 3.7 s, scoring 0.3-0.75 us per entry. A sweep of 0, 2, 4, 6 and
-# 16 M on seq_eth and seq_hotel (docs/reproduction.md) was fastest near 4 M.
+# 16 M on seq_eth and seq_hotel (docs/evaluation.md) was fastest near 4 M.
 PART_ENTRIES = 4_000_000
 # Per-game metadata lists indexed by agent column (permuted with the columns).
 PER_AGENT_META = frozenset({"ped_ids", "agent_ids"})
@@ -127,10 +127,10 @@ def width_groups(ds: Dataset, part_entries: int = PART_ENTRIES) -> list[tuple[np
     """
     if isinstance(part_entries, bool) or not isinstance(part_entries, int) or part_entries < 0:
         raise LfgError("part_entries", f"must be an integer >= 0, got {part_entries!r}")
-    a, m, t = ds.n_agents, ds.n_goals, ds.n_steps
-    used = used_columns(ds)
     if ds.is_robot.any():
         return [(np.arange(ds.n_games), ds)]
+    a, m, t = ds.n_agents, ds.n_goals, ds.n_steps
+    used = used_columns(ds)
     order = np.argsort([len(u) for u in used], kind="stable")
     width = [max(1, len(used[k])) for k in order]
     # best[j]: least cost of the first j sorted games; cut[j]: where its last run starts.

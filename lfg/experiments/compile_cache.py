@@ -69,13 +69,18 @@ OPT_LEVELS = (0, 1, 2, 3)
 _OPT_FLAG = "--xla_backend_optimization_level"
 
 
+def check_opt_level(level: int | None) -> int | None:
+    """`level` if it is one of OPT_LEVELS or None; else LfgError naming `xla_opt_level`."""
+    if level is not None and (isinstance(level, bool) or level not in OPT_LEVELS):
+        raise LfgError("xla_opt_level", f"must be one of {list(OPT_LEVELS)} or None, got {level!r}")
+    return level
+
+
 def with_opt_level(flags: str, level: int | None) -> str:
     """An `XLA_FLAGS` string with the backend optimisation level set to `level` (any
     earlier setting of it replaced); None: `flags` unchanged."""
-    if level is None:
+    if check_opt_level(level) is None:
         return flags
-    if level not in OPT_LEVELS:
-        raise LfgError("xla_opt_level", f"must be one of {list(OPT_LEVELS)}, got {level!r}")
     kept = [f for f in flags.split() if not f.startswith(_OPT_FLAG + "=")]
     return " ".join([*kept, f"{_OPT_FLAG}={level}"])
 

@@ -131,15 +131,9 @@ class ReproduceConfig:
             parse_cells(self.cells)
         if self.games is not None and (not isinstance(self.games, int) or self.games < 1):
             raise LfgError("games", f"must be an integer >= 1, got {self.games!r}")
-        from lfg.experiments.compile_cache import OPT_LEVELS
+        from lfg.experiments.compile_cache import check_opt_level
 
-        if self.xla_opt_level is not None and (
-            isinstance(self.xla_opt_level, bool) or self.xla_opt_level not in OPT_LEVELS
-        ):
-            raise LfgError(
-                "xla_opt_level",
-                f"must be one of {list(OPT_LEVELS)} or None, got {self.xla_opt_level!r}",
-            )
+        check_opt_level(self.xla_opt_level)
 
     @property
     def preset(self):
