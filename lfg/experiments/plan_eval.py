@@ -87,6 +87,7 @@ def eval_edge(model_path: str, tasks: int, seed: int, planner: dict | None = Non
     pols = {
         "LFG_plan_edge": make_policy("LFG_plan_edge", "edge", model, **(planner or {})),
         "LFG_edge": make_policy("LFG_edge", "edge", model),
+        "lead_from_ahead": make_policy("lead_from_ahead", "edge"),
         "random": make_policy("random", "edge"),
     }
     res = run_edge_task(model, pols, n_tasks=tasks, seed=seed)
@@ -95,7 +96,7 @@ def eval_edge(model_path: str, tasks: int, seed: int, planner: dict | None = Non
         "summary": {k: summarize(v) for k, v in per.items()},
         "paired": {
             f"LFG_plan_edge - {b}": paired_difference(per["LFG_plan_edge"], per[b])
-            for b in ("LFG_edge", "random")
+            for b in ("LFG_edge", "lead_from_ahead", "random")
         },
     }
 
@@ -143,7 +144,9 @@ def main(argv: list[str] | None = None) -> int:
     from lfg.models import resolve_model_path
 
     p = argparse.ArgumentParser(prog="python -m lfg.experiments.plan_eval", description=__doc__)
-    p.add_argument("--cells", nargs="+", default=["adversarial:4:2", "cooperative:4:3"])
+    p.add_argument(
+        "--cells", nargs="*", default=["adversarial:4:2", "cooperative:4:3"], help="none: edge only"
+    )
     p.add_argument("--games", type=int, default=30)
     p.add_argument("--seed", type=int, default=0, help="base seed (0: the reproduction's)")
     p.add_argument("--edge-tasks", type=int, default=10, help="0 skips the edge task")

@@ -40,9 +40,28 @@ from lfg.planning.lfg_policy import (
 )
 from lfg.planning.motion import move_toward
 from lfg.planning.objectives import Distract, FollowRobot, GuideToGoal
+from lfg.planning.plan_lead import LEAD, LeadMacro
 from lfg.planning.plan_predict import ResponseModel, predict_responses
 from lfg.planning.plan_search import best_sequence, macro_sequences
 from lfg.planning.task import TaskSpec
+
+
+def _lead_macro(v: Any) -> LeadMacro | None:
+    """A `LeadMacro`, from itself, True (the defaults) or a dict of its fields (JSON)."""
+    if v is None or v is False:
+        return None
+    if v is True:
+        return LeadMacro()
+    if isinstance(v, dict):
+        try:
+            return LeadMacro(**v)
+        except TypeError as e:
+            raise LfgError(
+                "leading", f"unknown field: {e}; allowed {list(LeadMacro.__dataclass_fields__)}"
+            ) from None
+    if isinstance(v, LeadMacro):
+        return v
+    raise LfgError("leading", f"must be a LeadMacro, true, a dict of its fields or null, got {v!r}")
 
 
 class PlanState(eqx.Module):
@@ -136,6 +155,8 @@ class PlanPolicy(eqx.Module):
         score_rows: advance the model only for the rows (followers) of the target and the
             robot, all the shipped objectives read (`observe_rows`, about A / 2 times
             cheaper); False: every row (an objective that reads other rows needs it).
+        leading: add the closed-loop lead macro (`plan_lead.LeadMacro`) to every segment's
+            macro set; None: open-loop macros only.
     """
 
     params: Any
@@ -159,6 +180,7 @@ class PlanPolicy(eqx.Module):
     )
     response: ResponseModel = eqx.field(static=True, default=ResponseModel())
     score_rows: bool = eqx.field(static=True, default=True)
+    leading: LeadMacro | None = eqx.field(static=True, default=None, converter=_lead_macro)
 
     def __check_init__(self) -> None:
         ds = int(self.params.config.downsample)
@@ -177,6 +199,11 @@ class PlanPolicy(eqx.Module):
             raise LfgError("replan_every", f"must be in 1..{k}, got {self.replan_every!r}")
 
     @property
+    def has_lead(self) -> bool:
+        """Whether the sequences include the lead macro."""
+        return self.leading is not None
+
+    @property
     def segment_lengths(self) -> tuple[int, ...]:
         """The segments' raw steps (one segment of k steps when `segments` is empty)."""
         return self.segments or (self.horizon,)
@@ -190,7 +217,9 @@ class PlanPolicy(eqx.Module):
     @property
     def sequences(self) -> jax.Array:
         """(S, k) int32 the candidate action sequences (walks in phase 0)."""
-        return macro_sequences(self.segment_lengths, self.segment_macros, self.walk_period)
+        return macro_sequences(
+            self.segment_lengths, self.segment_macros, self.walk_period, lead=self.has_lead
+        )
 
     def sequences_at(self, t: jax.Array) -> jax.Array:
         """(S, k) int32 the sequences planned at game step t: with `clock_walks`, a walk
@@ -202,7 +231,10 @@ class PlanPolicy(eqx.Module):
         p = self.walk_period
         # Planned step i is game step t + i (the action taken now is step 0).
         phases = jnp.stack(
-            [macro_sequences(self.segment_lengths, self.segment_macros, p, ph) for ph in range(p)]
+            [
+                macro_sequences(self.segment_lengths, self.segment_macros, p, ph, self.has_lead)
+                for ph in range(p)
+            ]
         )
         return phases[t % p]
 
@@ -238,10 +270,12 @@ class PlanPolicy(eqx.Module):
         alive: jax.Array,
         goal_pos: jax.Array,
         config: GameConfig,
+        t: jax.Array | int = 0,
     ) -> jax.Array:
         """(S, G) the objective summed over the predicted model observations.
 
-        sequences (S, k); target (G,); pos (G, A, 2); alive (G, M); goal_pos (G, M, 2).
+        sequences (S, k); target (G,); pos (G, A, 2); alive (G, M); goal_pos (G, M, 2);
+        t: the game step (the lead macro's walk clock).
         """
         from lfg.model import streaming
 
@@ -258,6 +292,9 @@ class PlanPolicy(eqx.Module):
             sequences,
             config,
             self.response,
+            self.leading,
+            target,
+            t,
         )  # fmt: skip  (k, S, G, A, 2)
         # Predicted step i (0-based, raw step t + 1 + i) is observed when the stream's
         # counter t_s + i is a multiple of ds (`streaming.step`).
@@ -319,7 +356,7 @@ class PlanPolicy(eqx.Module):
         def plan(rs: PlanState) -> PlanState:
             target = self.choose_target(rs.graph, pos, config, rs.task)
             values_fn = lambda seqs: self.sequence_values(  # noqa: E731
-                rs, seqs, target, pos, alive, goal_pos, config
+                rs, seqs, target, pos, alive, goal_pos, config, t
             )
             _, best, spread = best_sequence(values_fn, self.sequences_at(t))
             return PlanState(
@@ -329,6 +366,16 @@ class PlanPolicy(eqx.Module):
 
         rs = jax.lax.cond(t % self.replan_every == 0, plan, lambda s: s, rs)
         planned = rs.plan[:, jnp.minimum(rs.since, self.horizon - 1)]
+        if self.leading is not None:
+            led = self.leading.action(
+                pos[:, config.robot_index],
+                pick_rows(pos, rs.target),
+                pick_rows(rs.vel, rs.target),
+                goal_pos,
+                alive,
+                t,
+            )
+            planned = jnp.where(planned == LEAD, led, planned)
         # Pursuit is recomputed every step (the target moves), not held.
         ahead = pick_rows(pos, rs.target) + self.lead * pick_rows(rs.vel, rs.target)
         chase = move_toward(pos[:, config.robot_index].T, ahead.T, config.robot_speed)
@@ -336,12 +383,30 @@ class PlanPolicy(eqx.Module):
         return action, eqx.tree_at(lambda s: s.since, rs, rs.since + 1)
 
 
+# The edge planner's defaults (chosen on the tuning seeds, docs/planning.md): two segments,
+# 10 + 30 steps, each stay, a dash or the lead macro (36 sequences).
+EDGE_PLAN: dict[str, Any] = {
+    "horizon": 40,
+    "segments": (10, 30),
+    "macros": ("dash", "dash"),
+    "leading": LeadMacro(),
+}
+
+
 def plan_pursuer(model: Any, target: str, task_kind: str, **kw: Any) -> PlanPolicy:
     """`LFG_plan_closest` / `LFG_plan_influential` / `LFG_plan_edge`.
 
     Adversarial: Eq. 4 with both terms (`Distract`); cooperative: Eq. 5 plus w_{i*, g*}
-    (`GuideToGoal`); edge: w_{i, r} (`FollowRobot`), each summed over the horizon.
+    (`GuideToGoal`); edge: w_{i, r} (`FollowRobot`), each summed over the horizon. The edge
+    task starts from `EDGE_PLAN`; a given horizon, segments or macros replace its three
+    shape settings together.
     """
+    if task_kind == "edge":
+        shape = ("horizon", "segments", "macros")
+        base = {"leading": EDGE_PLAN["leading"]}
+        if not any(k in kw for k in shape):
+            base.update({k: EDGE_PLAN[k] for k in shape})
+        kw = {**base, **kw}
     params = getattr(model, "params", model)
     default = {"adversarial": Distract(), "cooperative": GuideToGoal()}.get(
         task_kind, FollowRobot()

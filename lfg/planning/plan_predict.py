@@ -38,6 +38,7 @@ import jax.numpy as jnp
 
 from lfg.game.actions import ACTION_DELTA
 from lfg.game.config import GameConfig
+from lfg.planning.plan_lead import LEAD, LeadMacro
 
 _DELTA = jnp.asarray(ACTION_DELTA)  # (5, 2) unit moves of the action codes
 _TINY = 1e-6
@@ -141,24 +142,51 @@ def predict_responses(
     actions: jax.Array,
     config: GameConfig,
     rm: ResponseModel = ResponseModel(),
+    leading: LeadMacro | None = None,
+    target: jax.Array | None = None,
+    t: jax.Array | int = 0,
 ) -> jax.Array:
     """Predicted positions of every agent for each robot action sequence.
 
     pos, vel: (G, A, 2) positions and smoothed velocities now; leader, goal: (G, A) int32
     the inferred leader columns and ultimate goals (`OnlineGraph.leader`, `.goal`);
     goal_pos: (G, M, 2); alive: (G, M) bool; actions: (S, k) int32 robot action sequences
-    (the same for every game). Returns (k, S, G, A, 2) positions at steps t + 1 .. t + k,
-    clipped to the canvas. All sequences run at once (vmap), the k steps in a scan.
+    (the same for every game); a `LEAD` step is decided per game by `leading` from the
+    predicted positions of the human `target` (G,) int32, at game step t + i.
+    Returns (k, S, G, A, 2) positions at steps t + 1 .. t + k, clipped to the canvas. All
+    sequences run at once (vmap), the k steps in a scan.
     """
     r, h, a = config.robot_index, config.n_humans, config.n_agents
+    if leading is not None and target is None:
+        from lfg.errors import LfgError
+
+        raise LfgError("target", "the lead macro needs the target human of every game")
+    g = pos.shape[0]
     # Without the robot, a human the graph has following the robot heads for its goal.
     own = jnp.where(goal[:, :h] >= 0, a + goal[:, :h], -1)
     base = jnp.where(leader[:, :h] == r, own, leader[:, :h])
 
+    def robot_action(act: jax.Array, p: jax.Array, head: jax.Array, i: jax.Array) -> jax.Array:
+        act = jnp.broadcast_to(act, (g,))
+        if leading is None:
+            return act
+        rows = target[:, None, None]
+        led = leading.action(
+            p[:, r],
+            jnp.take_along_axis(p, rows, axis=1)[:, 0],
+            jnp.take_along_axis(head, rows, axis=1)[:, 0],
+            goal_pos,
+            alive,
+            t + i,
+        )
+        return jnp.where(act == LEAD, led, act)
+
     def one_sequence(seq: jax.Array) -> jax.Array:
-        def step(carry, act):
+        def step(carry, xs):
+            act, i = xs
             p, head, follows_robot = carry
-            r_move = config.robot_speed * _DELTA[act]  # (2,)
+            act = robot_action(act, p, head, i)  # (G,)
+            r_move = config.robot_speed * _DELTA[act]  # (G, 2)
             lead = jnp.where(follows_robot, r, base)
             lead = jnp.concatenate([lead, leader[:, h:]], axis=1)
             d_h = human_step(p, lead, goal, goal_pos, alive, vel[:, :h], config, rm)
@@ -169,8 +197,8 @@ def predict_responses(
                 # The surrogate of the follow onset: the robot walks on close ahead.
                 to_r = new[:, r : r + 1] - new[:, :h]  # (G, H, 2)
                 dist = jnp.linalg.norm(to_r, axis=-1)
-                r_head = jnp.broadcast_to(r_move, to_r.shape)
-                moving = (jnp.linalg.norm(head, axis=-1) > 0.3) & (act != 0)
+                r_head = jnp.broadcast_to(r_move[:, None], to_r.shape)
+                moving = (jnp.linalg.norm(head, axis=-1) > 0.3) & (act != 0)[:, None]
                 starts = (
                     moving
                     & (dist < rm.follow_range)
@@ -182,7 +210,7 @@ def predict_responses(
             return (new, head, follows_robot), new
 
         init = (pos, vel[:, :h], leader[:, :h] == r)
-        _, path = jax.lax.scan(step, init, seq)
+        _, path = jax.lax.scan(step, init, (seq, jnp.arange(seq.shape[0])))
         return path  # (k, G, A, 2)
 
     return jnp.moveaxis(jax.vmap(one_sequence)(actions), 0, 1)

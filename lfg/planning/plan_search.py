@@ -19,13 +19,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from lfg.errors import LfgError
+from lfg.planning.plan_lead import LEAD
 
 MACRO_SETS = ("dash", "walk", "both")
 
 
-def macro_actions(kind: str, length: int, walk_period: int = 5, phase: int = 0) -> np.ndarray:
+def macro_actions(
+    kind: str, length: int, walk_period: int = 5, phase: int = 0, lead: bool = False
+) -> np.ndarray:
     """(n, length) int32 the macro-actions of a segment: stay, then 4 dashes ("dash"), 4
-    walks ("walk") or both ("both", 9 in all). Action codes: 0 stay, 1-4 up, down, left,
+    walks ("walk") or both ("both", 9 in all), and with `lead` one more row of the
+    closed-loop lead macro (`plan_lead.LEAD`). Action codes: 0 stay, 1-4 up, down, left,
     right. A walk moves on the steps i with (i + phase) % walk_period == 0."""
     if kind not in MACRO_SETS:
         raise LfgError("macros", f"unknown macro set {kind!r}; allowed {list(MACRO_SETS)}")
@@ -35,21 +39,28 @@ def macro_actions(kind: str, length: int, walk_period: int = 5, phase: int = 0) 
     rows = [np.zeros((1, length), np.int32)]
     rows += [dash] if kind in ("dash", "both") else []
     rows += [walk] if kind in ("walk", "both") else []
+    rows += [np.full((1, length), LEAD, np.int32)] if lead else []
     return np.concatenate(rows)
 
 
 def macro_sequences(
-    lengths: tuple[int, ...], kinds: tuple[str, ...], walk_period: int = 5, phase: int = 0
+    lengths: tuple[int, ...],
+    kinds: tuple[str, ...],
+    walk_period: int = 5,
+    phase: int = 0,
+    lead: bool = False,
 ) -> jax.Array:
     """(S, sum(lengths)) int32 every sequence of one macro-action per segment.
 
     lengths: raw steps of each segment; kinds: the macro set of each (`MACRO_SETS`).
-    S is the product of the sets' sizes (5 or 9 each); row 0 stays throughout. phase
-    shifts every walk (`macro_actions`).
+    S is the product of the sets' sizes (5 or 9 each, one more with `lead`); row 0 stays
+    throughout. phase shifts every walk (`macro_actions`).
     """
     if len(lengths) != len(kinds) or not lengths or min(lengths) < 1:
         raise LfgError("segments", f"need one macro set per segment, got {lengths}, {kinds}")
-    sets = [macro_actions(k, n, walk_period, phase) for k, n in zip(kinds, lengths, strict=True)]
+    sets = [
+        macro_actions(k, n, walk_period, phase, lead) for k, n in zip(kinds, lengths, strict=True)
+    ]
     rows = [
         np.concatenate([s[i] for s, i in zip(sets, idx, strict=True)])
         for idx in itertools.product(*(range(len(s)) for s in sets))

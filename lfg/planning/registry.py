@@ -8,6 +8,7 @@ from typing import Any
 
 from lfg.errors import LfgError
 from lfg.planning.baselines import ToFarthestGoal, ToGoalFarthestPlayer, ToOnePlayer, ToTargetGoal
+from lfg.planning.lead_robot import LeadRobot
 from lfg.planning.policy import RandomRobot, StayRobot
 from lfg.planning.task import TASK_KINDS
 
@@ -103,6 +104,12 @@ for _spec in (
         True,
         ("edge",),
         "sequence search, humans respond to the robot; the task's given human",
+    ),
+    PolicySpec(
+        "lead_from_ahead",
+        _simple(LeadRobot),
+        tasks=("edge",),
+        summary="no model: walks close ahead of the task's human, turning it off its goal",
     ),
     PolicySpec(
         "random", _simple(RandomRobot), summary="a random action each step", switchable=True

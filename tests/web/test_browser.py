@@ -76,8 +76,11 @@ def test_two_browsers_play_a_game(tmp_path):
         pos = every[:, slot, axis]
         moved = np.diff(pos)[first:]
         inside = pos[first + 1 :] < 500
-        stopped = np.isclose(moved, 0.0)
-        assert np.all((np.isclose(moved, sign) | stopped)[inside]), (moved, pos, every[first:])
+        # Positions are float32: a unit step that crosses 256 rounds to the coarser ulp and
+        # differs from 1 by up to 1.5e-5, more than isclose's default rtol allows.
+        stopped = np.isclose(moved, 0.0, atol=1e-4)
+        unit = np.isclose(moved, sign, atol=1e-4)
+        assert np.all((unit | stopped)[inside]), (moved, pos, every[first:])
         for k in np.flatnonzero(stopped & inside) + first:
             wanted = every[k, slot].copy()
             wanted[axis] += sign

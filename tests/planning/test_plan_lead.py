@@ -1,0 +1,113 @@
+"""The closed-loop lead macro, the planner that may choose it, and `lead_from_ahead`."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from tiny_model import tiny_params
+
+from lfg.errors import LfgError
+from lfg.experiments.edge import edge_config
+from lfg.game.actions import DOWN, RIGHT, STAY, UP
+from lfg.game.config import GameConfig
+from lfg.game.core import reset_batch
+from lfg.game.rollout import play
+from lfg.humans.presets import edge_humans, load_humans
+from lfg.planning.plan_lead import LEAD, LeadMacro
+from lfg.planning.plan_policy import EDGE_PLAN
+from lfg.planning.plan_predict import predict_responses
+from lfg.planning.plan_search import macro_actions, macro_sequences
+from lfg.planning.registry import make_policy, policy_names
+from lfg.planning.task import TaskSpec
+
+
+def test_every_segment_gains_one_lead_row():
+    rows = macro_actions("dash", 4, lead=True)
+    assert rows.shape == (6, 4) and (rows[-1] == LEAD).all() and (rows[:-1] != LEAD).all()
+    seqs = np.asarray(macro_sequences((2, 3), ("dash", "dash"), lead=True))
+    assert seqs.shape == (36, 5)
+    assert ((seqs[:, :2] == LEAD).all(1) & (seqs[:, 2:] == LEAD).all(1)).sum() == 1
+
+
+def _lead_action(robot, goals, alive, t, turn=1.2):
+    """Target at (100, 100) walking right."""
+    g = len(robot)
+    return np.asarray(
+        LeadMacro(turn=turn).action(
+            jnp.asarray(robot, jnp.float32),
+            jnp.full((g, 2), 100.0),
+            jnp.tile(jnp.array([[1.0, 0.0]]), (g, 1)),
+            jnp.asarray(goals, jnp.float32),
+            jnp.asarray(alive),
+            jnp.asarray(t),
+        )
+    )
+
+
+def test_lead_macro_dashes_ahead_then_walks_turned_away_from_the_nearest_live_goal():
+    up_goal = [[200.0, 150.0], [200.0, 45.0]]  # the nearer one is up-right of the target
+    # Far behind the aim point (112, 100): dash towards it, at any step.
+    assert _lead_action([[50.0, 100.0]], [up_goal], [[True, True]], 3).tolist() == [RIGHT]
+    # At the aim point: walk once every 5 steps, turned away from the goal above: down.
+    at = [[112.0, 100.0]]
+    assert _lead_action(at, [up_goal], [[True, True]], 10).tolist() == [DOWN]
+    assert _lead_action(at, [up_goal], [[True, True]], 11).tolist() == [STAY]
+    # With that goal captured, the nearest live goal is below: walk up, away from it.
+    assert _lead_action(at, [up_goal], [[False, True]], 10).tolist() == [UP]
+
+
+def test_the_prediction_plays_the_lead_macro_per_game():
+    c = GameConfig.for_task(2, 1)
+    macro = LeadMacro()
+    # Two games: the robot behind the human, and already at its aim point.
+    pos = jnp.array([[[100.0, 100.0], [60.0, 100.0]], [[100.0, 100.0], [112.0, 100.0]]])
+    vel = jnp.array([[[1.0, 0.0], [0.0, 0.0]]] * 2)
+    leader, goal = jnp.array([[2, -1]] * 2), jnp.array([[0, -1]] * 2)
+    goal_pos, alive = jnp.array([[[400.0, 300.0]]] * 2), jnp.ones((2, 1), bool)
+    seq = jnp.full((1, 10), LEAD, jnp.int32)
+    path = np.asarray(
+        predict_responses(
+            pos, vel, leader, goal, goal_pos, alive, seq, c, leading=macro,
+            target=jnp.zeros(2, jnp.int32), t=1,
+        )
+    )  # fmt: skip
+    robot = np.concatenate([np.asarray(pos)[None, :, 1], path[:, 0, :, 1]])  # (11, G, 2)
+    steps = np.abs(np.diff(robot, axis=0)).sum(-1)  # (10, G)
+    assert steps[0, 0] == 5.0  # far: it dashes
+    # At the aim point it walks on the game clock (t = 1: steps 4 and 9 are t = 5, 10).
+    assert steps[:, 1].tolist() == [0, 0, 0, 0, 5, 0, 0, 0, 0, 5]
+    with pytest.raises(LfgError, match="target"):
+        predict_responses(pos, vel, leader, goal, goal_pos, alive, seq, c, leading=macro)
+
+
+def test_the_edge_planner_defaults_and_their_overrides():
+    pol = make_policy("LFG_plan_edge", "edge", tiny_params())
+    assert (pol.horizon, pol.segments, pol.leading) == (40, (10, 30), EDGE_PLAN["leading"])
+    assert pol.sequences.shape == (36, 40)
+    # A given horizon replaces the edge shape; the lead macro stays unless turned off.
+    short = make_policy("LFG_plan_edge", "edge", tiny_params(), horizon=10)
+    assert (short.horizon, short.segments, short.sequences.shape) == (10, (), (6, 10))
+    assert make_policy("LFG_plan_edge", "edge", tiny_params(), leading=None).leading is None
+    assert make_policy("LFG_plan_closest", "adversarial", tiny_params()).leading is None
+    with pytest.raises(LfgError, match="leading"):
+        make_policy("LFG_plan_edge", "edge", tiny_params(), leading={"distanse": 3})
+
+
+def _edge_games(policy, n=4, steps=300):
+    preset = load_humans(None)
+    config = preset.game(edge_config(2, steps))
+    k_reset, k_play = jax.random.split(jax.random.key(5))
+    state = reset_batch(k_reset, config, n)
+    task = TaskSpec("edge", jnp.full((n,), -1, jnp.int32), jnp.zeros((n,), jnp.int32))
+    return play(k_play, state, config, edge_humans(preset), policy, task=task), config
+
+
+def test_lead_from_ahead_is_followed_and_a_random_robot_is_not():
+    assert "lead_from_ahead" in policy_names("edge")
+    led, config = _edge_games(make_policy("lead_from_ahead", "edge"))
+    rand, _ = _edge_games(make_policy("random", "edge"))
+    # The simulator's ground truth: the human's leader is the robot.
+    share = lambda tr: float((np.asarray(tr.leader)[:, 0] == config.robot_index).mean())  # noqa: E731
+    assert share(led) > 0.3 and share(rand) < 0.05, (share(led), share(rand))
