@@ -16,6 +16,7 @@ import jax.numpy as jnp
 
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
+from lfg.planning.motion import batch_first_positions, pick_rows
 from lfg.planning.plan_lead import LeadMacro
 from lfg.planning.task import TaskSpec
 
@@ -50,13 +51,12 @@ class LeadRobot:
         return LeadMemory(target, jnp.zeros((g, 2), jnp.float32))
 
     def act(self, key, rs: LeadMemory, state: GameState, config: GameConfig):
-        pos = jnp.moveaxis(state.agent_pos, -1, 0)  # (G, A, 2)
-        rows = rs.target[:, None, None]
-        now = jnp.take_along_axis(jnp.moveaxis(state.agent_vel, -1, 0), rows, axis=1)[:, 0]
+        pos = batch_first_positions(state)  # (G, A, 2)
+        now = pick_rows(jnp.moveaxis(state.agent_vel, -1, 0), rs.target)
         vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * now
         action = self.macro.action(
             pos[:, config.robot_index],
-            jnp.take_along_axis(pos, rows, axis=1)[:, 0],
+            pick_rows(pos, rs.target),
             vel,
             jnp.moveaxis(state.goal_pos, -1, 0),
             jnp.moveaxis(state.goal_alive, -1, 0),

@@ -28,7 +28,7 @@ from lfg.game.config import GameConfig
 from lfg.game.core import N_ACTIONS
 from lfg.game.state import GameState
 from lfg.graph import OnlineGraph
-from lfg.planning.motion import move_toward
+from lfg.planning.motion import batch_first_positions, move_toward, pick_rows
 from lfg.planning.objectives import FollowRobot, LeadToGoal
 from lfg.planning.task import TaskSpec
 
@@ -69,16 +69,6 @@ class PlannerState(eqx.Module):
     def w(self) -> jax.Array:
         """(G, A, A + M) current scores (`graph.w`)."""
         return self.graph.w
-
-
-def pick_rows(x: jax.Array, index: jax.Array) -> jax.Array:
-    """(G, 2) rows x[g, index[g]] of x (G, A, 2)."""
-    return jnp.take_along_axis(x, index[:, None, None], axis=1)[:, 0]
-
-
-def batch_first_positions(state: GameState) -> jax.Array:
-    """(G, A, 2) agent positions of a batch-last state with one batch axis."""
-    return jnp.moveaxis(state.agent_pos, -1, 0)
 
 
 def predict_positions(

@@ -41,3 +41,13 @@ def human_goal_distances(state: GameState, config: GameConfig) -> jax.Array:
     h = config.n_humans
     d = state.agent_pos[:h, None] - state.goal_pos[None]
     return jnp.sqrt(d[:, :, 0] ** 2 + d[:, :, 1] ** 2)
+
+
+def pick_rows(x: jax.Array, index: jax.Array) -> jax.Array:
+    """(G, 2) rows x[g, index[g]] of x (G, A, 2)."""
+    return jnp.take_along_axis(x, index[:, None, None], axis=1)[:, 0]
+
+
+def batch_first_positions(state: GameState) -> jax.Array:
+    """(G, A, 2) agent positions of a batch-last state with one batch axis."""
+    return jnp.moveaxis(state.agent_pos, -1, 0)

@@ -38,6 +38,7 @@ import jax.numpy as jnp
 
 from lfg.game.actions import ACTION_DELTA
 from lfg.game.config import GameConfig
+from lfg.planning.motion import pick_rows
 from lfg.planning.plan_lead import LEAD, LeadMacro
 
 _DELTA = jnp.asarray(ACTION_DELTA)  # (5, 2) unit moves of the action codes
@@ -170,11 +171,10 @@ def predict_responses(
         act = jnp.broadcast_to(act, (g,))
         if leading is None:
             return act
-        rows = target[:, None, None]
         led = leading.action(
             p[:, r],
-            jnp.take_along_axis(p, rows, axis=1)[:, 0],
-            jnp.take_along_axis(head, rows, axis=1)[:, 0],
+            pick_rows(p, target),
+            pick_rows(head, target),
             goal_pos,
             alive,
             t + i,
