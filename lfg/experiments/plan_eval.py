@@ -4,9 +4,10 @@
 
 plays each chosen cell of Tables II-IV for the new planners, the paper's LFG rows and the
 baselines on the same games (the reproduction's seeds: seed + 100 n + m, base seed 0),
-and the edge task (Fig. 7) for LFG_plan_edge, LFG_edge and random, and prints a table of
-means with spread and the paired p-value of the best new planner against each other
-policy (paired t-test on game time, McNemar on success; `lfg.experiments.stats`).
+and the edge task (Fig. 7) for LFG_plan_edge, LFG_edge, lead_from_ahead and random, and
+prints a table of means with spread and the paired p-value of the best new planner against
+each other policy (paired t-test on game time, McNemar on success; `lfg.experiments.stats`).
+`--cells` with no cells plays the edge task only; `--humans` picks the human-model preset.
 Tune on other seeds (`--seed 1000`): docs/planning.md.
 """
 
@@ -44,10 +45,13 @@ def eval_cell(
     model_path: str,
     new: tuple[str, ...] = NEW,
     planner: dict[str, Any] | None = None,
+    humans: str | None = None,
 ) -> dict[str, Any]:
     """Every policy on the same games of one cell; summaries and paired comparisons of
-    each new planner against every other policy. planner: settings of the new planners."""
+    each new planner against every other policy. planner: settings of the new planners;
+    humans: a human-model preset name or JSON file (None: `default`)."""
     from lfg.experiments.tasks import run_cell_job
+    from lfg.humans.presets import load_humans
 
     cell_seed = seed + 100 * n + m
     others = PAPER_LFG + BASELINES[kind]
@@ -55,7 +59,9 @@ def eval_cell(
     raw = {}
     # Separate jobs: the planners compile apart from the paper's LFG rows and baselines.
     for group in (rows[: len(new)], rows[len(new) :]):
-        out = run_cell_job(kind, n, m, games, cell_seed, group, model_path)
+        out = run_cell_job(
+            kind, n, m, games, cell_seed, group, model_path, humans=load_humans(humans).to_dict()
+        )
         raw.update({p: o for (p, _), o in zip(group, out, strict=True)})
     metric = "game_time" if kind == "adversarial" else "success"
     summ = summarize if kind == "adversarial" else summarize_rate
@@ -77,9 +83,17 @@ def eval_cell(
     }  # fmt: skip
 
 
-def eval_edge(model_path: str, tasks: int, seed: int, planner: dict | None = None) -> dict:
-    """Mean w_{i,r} of LFG_plan_edge, LFG_edge and random on the same edge tasks."""
+def eval_edge(
+    model_path: str,
+    tasks: int,
+    seed: int,
+    planner: dict | None = None,
+    humans: str | None = None,
+) -> dict:
+    """Mean w_{i,r} of LFG_plan_edge, LFG_edge, lead_from_ahead and random on the same edge
+    tasks; humans: a human-model preset name or JSON file (None: `default`)."""
     from lfg.experiments.edge import run_edge_task
+    from lfg.humans.presets import load_humans
     from lfg.model.checkpoint import load_model
     from lfg.planning.registry import make_policy
 
@@ -90,7 +104,7 @@ def eval_edge(model_path: str, tasks: int, seed: int, planner: dict | None = Non
         "lead_from_ahead": make_policy("lead_from_ahead", "edge"),
         "random": make_policy("random", "edge"),
     }
-    res = run_edge_task(model, pols, n_tasks=tasks, seed=seed)
+    res = run_edge_task(model, pols, n_tasks=tasks, seed=seed, humans=load_humans(humans))
     per = {k: v.w_ir.mean(axis=1) for k, v in res.items()}
     return {
         "summary": {k: summarize(v) for k, v in per.items()},
@@ -152,16 +166,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--edge-tasks", type=int, default=10, help="0 skips the edge task")
     p.add_argument("--model", default=None, help="model file or shipped name (default 3p)")
     p.add_argument("--planner", default="{}", help="JSON settings of the new planners")
+    p.add_argument("--humans", default=None, help="human-model preset or FILE.json")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     a = p.parse_args(argv)
+    from lfg.errors import LfgError
+    from lfg.humans.presets import load_humans
+
+    try:
+        load_humans(a.humans)  # a bad preset fails here, before any game is played
+        cells_spec = parse_cells(tuple(a.cells))
+    except LfgError as e:
+        print(f"error: {e}")
+        return 2
     path = str(resolve_model_path(a.model))
     planner = json.loads(a.planner) or None
     t0 = time.perf_counter()
     cells = []
-    for kind, n, m in parse_cells(tuple(a.cells)):
-        cells.append(eval_cell(kind, n, m, a.games, a.seed, path, planner=planner))
+    for kind, n, m in cells_spec:
+        cells.append(eval_cell(kind, n, m, a.games, a.seed, path, planner=planner, humans=a.humans))
         print(f"[{kind}:{n}:{m}] done at {time.perf_counter() - t0:.0f} s", flush=True)
-    edge = eval_edge(path, a.edge_tasks, a.seed, planner) if a.edge_tasks else None
+    edge = eval_edge(path, a.edge_tasks, a.seed, planner, a.humans) if a.edge_tasks else None
     print(format_table(cells, edge))
     wins = sum(c["beats_all_baselines"] for c in cells)
     print(f"\nbest new planner beats every baseline in {wins} of {len(cells)} cells; "

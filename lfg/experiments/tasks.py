@@ -123,7 +123,8 @@ def _playable(
             out.append(eqx.tree_at(lambda r: r.choice, switch, jnp.int32(simple.index(name))))
         elif specs[name].needs_model:
             model = _load(model_path) if model_path else None
-            out.append(make_policy(name, kind, model, horizon=horizon, **(planner or {})))
+            # The planner's own horizon (with its segments) wins over the cell's k.
+            out.append(make_policy(name, kind, model, **{"horizon": horizon, **(planner or {})}))
         else:
             out.append(make_policy(name, kind, **(planner or {})))
     return out

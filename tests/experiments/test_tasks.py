@@ -42,3 +42,14 @@ def test_lfg_variants_in_one_job_match_separate_jobs():
 def test_planner_settings_on_a_baseline_are_refused():
     with pytest.raises(LfgError, match="planner"):
         run_cell_job(*CELL, [("random", {"flat": 0.0})], None, 20, 60)
+
+
+def test_a_planners_own_horizon_wins_over_the_cells_k():
+    from lfg.experiments.tasks import _playable
+
+    path = str(shipped_model_path("3p"))
+    settings = {"horizon": 40, "segments": [10, 30], "leading": True}
+    (pol,) = _playable("adversarial", [("LFG_plan_closest", settings)], path, 20)
+    assert (pol.horizon, pol.segments, pol.leading is not None) == (40, (10, 30), True)
+    (default,) = _playable("adversarial", [("LFG_plan_closest", None)], path, 20)
+    assert default.horizon == 20

@@ -111,3 +111,12 @@ def test_lead_from_ahead_is_followed_and_a_random_robot_is_not():
     # The simulator's ground truth: the human's leader is the robot.
     share = lambda tr: float((np.asarray(tr.leader)[:, 0] == config.robot_index).mean())  # noqa: E731
     assert share(led) > 0.3 and share(rand) < 0.05, (share(led), share(rand))
+
+
+def test_plan_eval_names_a_bad_preset_or_cell_and_exits_2(capsys):
+    from lfg.experiments.plan_eval import main
+
+    assert main(["--cells", "--humans", "nosuch"]) == 2
+    assert "humans" in capsys.readouterr().out
+    assert main(["--cells", "adversarial:4", "--edge-tasks", "0"]) == 2
+    assert "cells" in capsys.readouterr().out
