@@ -64,11 +64,13 @@ def add_parser(sub) -> None:
 
 def _opt_level(value: str) -> int | None:
     from lfg.errors import LfgError
+    from lfg.experiments.compile_cache import OPT_LEVELS
 
     if value == "keep":
         return None
-    if value not in ("0", "1", "2", "3"):
-        raise LfgError("xla_opt_level", f"must be 0, 1, 2, 3 or 'keep', got {value!r}")
+    if value not in {str(level) for level in OPT_LEVELS}:
+        allowed = ", ".join(str(level) for level in OPT_LEVELS)
+        raise LfgError("xla_opt_level", f"must be {allowed} or 'keep', got {value!r}")
     return int(value)
 
 

@@ -57,11 +57,10 @@ def eval_cell(
     others = PAPER_LFG + BASELINES[kind]
     rows = [(p, planner) for p in new] + [(p, None) for p in others]
     raw = {}
+    preset = load_humans(humans).to_dict()
     # Separate jobs: the planners compile apart from the paper's LFG rows and baselines.
     for group in (rows[: len(new)], rows[len(new) :]):
-        out = run_cell_job(
-            kind, n, m, games, cell_seed, group, model_path, humans=load_humans(humans).to_dict()
-        )
+        out = run_cell_job(kind, n, m, games, cell_seed, group, model_path, humans=preset)
         raw.update({p: o for (p, _), o in zip(group, out, strict=True)})
     metric = "game_time" if kind == "adversarial" else "success"
     summ = summarize if kind == "adversarial" else summarize_rate

@@ -14,6 +14,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 from lfg.planning.motion import batch_first_positions, pick_rows
@@ -43,8 +44,6 @@ class LeadRobot:
 
     def init(self, key, state: GameState, config: GameConfig, task: TaskSpec) -> LeadMemory:
         if state.t.ndim != 1:
-            from lfg.errors import LfgError
-
             raise LfgError("state", "lead_from_ahead takes a batch-last state with one batch axis")
         g = state.t.shape[0]
         target = jnp.broadcast_to(jnp.maximum(task.target_human, 0), (g,)).astype(jnp.int32)

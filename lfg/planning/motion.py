@@ -17,10 +17,15 @@ def move_toward(pos: jax.Array, target: jax.Array, speed: float) -> jax.Array:
     """
     dx = target[0] - pos[0]
     dy = target[1] - pos[1]
-    vertical = jnp.abs(dy) >= jnp.abs(dx)
-    a = jnp.where(vertical, jnp.where(dy > 0, UP, DOWN), jnp.where(dx < 0, LEFT, RIGHT))
     close = jnp.maximum(jnp.abs(dx), jnp.abs(dy)) < 0.5 * speed
-    return jnp.where(close, STAY, a).astype(jnp.int32)
+    return jnp.where(close, STAY, axis_action(dx, dy)).astype(jnp.int32)
+
+
+def axis_action(dx: jax.Array, dy: jax.Array) -> jax.Array:
+    """(*B) the move along the axis of the larger of the components dx, dy (*B); a tie
+    moves vertically."""
+    vertical = jnp.abs(dy) >= jnp.abs(dx)
+    return jnp.where(vertical, jnp.where(dy > 0, UP, DOWN), jnp.where(dx < 0, LEFT, RIGHT))
 
 
 def robot_pos(state: GameState, config: GameConfig) -> jax.Array:

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
-from lfg.game.actions import DOWN, LEFT, RIGHT, STAY, UP
+from lfg.game.actions import STAY
+from lfg.planning.motion import axis_action
 
 # The macro's code in an action sequence; real actions are 0..4.
 LEAD = 5
@@ -69,12 +70,7 @@ class LeadMacro:
         gap = aim - robot
         far = jnp.linalg.norm(gap, axis=-1) > self.reach
         step = jnp.where(far[:, None], gap, walk)
-        vertical = jnp.abs(step[:, 1]) >= jnp.abs(step[:, 0])
-        a = jnp.where(
-            vertical,
-            jnp.where(step[:, 1] > 0, UP, DOWN),
-            jnp.where(step[:, 0] < 0, LEFT, RIGHT),
-        )
+        a = axis_action(step[:, 0], step[:, 1])
         # Dash to the aim point every step; walk once every `period` steps.
         moves = far | (jnp.asarray(t) % self.period == 0)
         return jnp.where(moves, a, STAY).astype(jnp.int32)
