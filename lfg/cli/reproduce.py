@@ -7,6 +7,8 @@ from pathlib import Path
 
 
 def add_parser(sub) -> None:
+    from lfg.experiments.reproduce import EXTRA_ROWS  # no JAX: cheap at parse time
+
     p = sub.add_parser("reproduce", help="run every experiment of the paper; write a report")
     p.add_argument("--out", default="out/reproduce", help="output folder")
     p.add_argument(
@@ -54,6 +56,12 @@ def add_parser(sub) -> None:
         "(leave XLA_FLAGS as it is); 1 (default) compiles faster than XLA's 2, same numbers",
     )
     p.add_argument(
+        "--extra-rows",
+        default=None,
+        help="comma-separated robot policies of ours played beside the paper's rows, each in "
+        f"the tasks it is registered for, or 'none' (default: {','.join(EXTRA_ROWS)})",
+    )
+    p.add_argument(
         "--only",
         default=None,
         help="comma-separated sections: training,table1,real,fig7,tables,ablations,claims,"
@@ -85,6 +93,10 @@ def run(args: argparse.Namespace) -> int:
         only = tuple(args.only.split(","))
     else:
         only = ("tables",) if cells else DEFAULT_SECTIONS
+    extra = {}
+    if args.extra_rows is not None:
+        names = () if args.extra_rows == "none" else args.extra_rows.split(",")
+        extra["extra_rows"] = tuple(n for n in names if n)
     cfg = ReproduceConfig(
         out=Path(args.out),
         quick=args.quick,
@@ -100,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
         games=args.games,
         compile_cache=None if args.compile_cache == "off" else args.compile_cache,
         xla_opt_level=_opt_level(args.xla_opt_level),
+        **extra,
     )
     res = reproduce(cfg, only)
     print(

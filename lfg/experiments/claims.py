@@ -15,15 +15,21 @@ from typing import Any
 
 import numpy as np
 
+from lfg.experiments import paper
 from lfg.experiments.stats import paired_difference, paired_rate_difference
 
 LFG_ROWS = ("LFG_closest_pursuer", "LFG_influential_pursuer")
+PAPER_BASELINES = {
+    p for p in paper.ADVERSARIAL_POLICIES + paper.COOPERATIVE_POLICIES if p not in LFG_ROWS
+}
 ADVERSARIAL_BASELINES = ("random", "to_one_pursuer", "to_farthest_goal")
 CLAIMS = {
     "adversarial": "LFG beats random, to_one_pursuer and to_farthest_goal (adversarial)",
     "cooperative": "LFG is competitive with to_target_goal, with an advantage growing with m",
     "edge": "w_{i,r} is higher for LFG than for random (Fig. 7)",
     "blocking": "(check, not a claim) to_one_pursuer is not significantly longer than random",
+    "planner": "(ours, not the paper's) a new LFG planner beats every other row in each cell "
+    "(issue 10's target: the paper's baselines in 9 of 12 cells, its LFG rows in every cell)",
 }
 
 
@@ -37,14 +43,27 @@ class Design:
     cooperative_games: int = 60
     edge_tasks: int = 4
     seed: int = 7000  # fresh seeds: not the tables' (100 n + m)
+    adversarial_rows: tuple[str, ...] = ()  # extra rows beside the paper's, by task
+    cooperative_rows: tuple[str, ...] = ()
+    edge_rows: tuple[str, ...] = ()
 
 
 def design_runs(design: Design) -> tuple[list[tuple], list[tuple[str, int, int, str]]]:
     """The runs of a design (`tasks.group_runs`'s tuples) and their (kind, n, m, policy) keys."""
     runs, keys = [], []
     for kind, shapes, games, pols in (
-        ("adversarial", design.adversarial, design.adversarial_games, ADVERSARIAL_BASELINES),
-        ("cooperative", design.cooperative, design.cooperative_games, ("to_target_goal",)),
+        (
+            "adversarial",
+            design.adversarial,
+            design.adversarial_games,
+            ADVERSARIAL_BASELINES + design.adversarial_rows,
+        ),
+        (
+            "cooperative",
+            design.cooperative,
+            design.cooperative_games,
+            ("to_target_goal", *design.cooperative_rows),
+        ),
     ):
         for n, m in shapes:
             for pol in (*LFG_ROWS, *pols):
@@ -54,19 +73,21 @@ def design_runs(design: Design) -> tuple[list[tuple], list[tuple[str, int, int, 
 
 
 def run_edge_job(
-    model_path: str, n_tasks: int, seed: int, steps: int, humans: dict[str, Any], horizon: int
+    model_path: str,
+    n_tasks: int,
+    seed: int,
+    steps: int,
+    humans: dict[str, Any],
+    horizon: int,
+    extra: tuple[str, ...] = (),
 ) -> dict[str, list[float]]:
-    """The edge task for LFG_edge and random: each task's mean w_{i,r}."""
-    from lfg.experiments.edge import run_edge_task
+    """The edge task for LFG_edge ("LFG"), random and `extra` rows: each task's mean w_{i,r}."""
+    from lfg.experiments.edge import edge_policies, run_edge_task
     from lfg.experiments.tasks import _load
     from lfg.humans.presets import from_dict
-    from lfg.planning.registry import make_policy
 
     model = _load(model_path)
-    pols = {
-        "LFG": make_policy("LFG_edge", "edge", model, horizon=horizon),
-        "random": make_policy("random", "edge"),
-    }
+    pols = edge_policies(model, horizon, tuple(extra))
     res = run_edge_task(
         model, pols, n_tasks=n_tasks, seed=seed, steps=steps, humans=from_dict(humans)
     )
@@ -182,6 +203,71 @@ def _blocking(cells: list[dict]) -> dict[str, Any]:
     return {"holds": not any(r["longer"] for r in per_cell), "cells": per_cell}
 
 
+def _is_extra(policy: str) -> bool:
+    return policy.startswith("LFG") and policy not in LFG_ROWS
+
+
+def _planner(cells: list[dict], edge: dict[str, list[float]]) -> dict[str, Any]:
+    """Issue 10's target: in each cell, does the best extra LFG row beat every baseline and
+    both of the paper's LFG rows (paired, p < 0.05)? The edge task counts as one cell, with
+    every other robot of it as a rival."""
+    per_cell = []
+    for c in sorted(cells, key=lambda c: (c["kind"], c["n"], c["m"])):
+        raw = c["raw"]
+        metric, diff, p_key = (
+            ("game_time", paired_difference, "p_ttest")
+            if c["kind"] == "adversarial"
+            else ("success", paired_rate_difference, "p_mcnemar")
+        )
+        best = None
+        for pol in (p for p in raw if _is_extra(p)):
+            tests = {
+                b: diff(np.array(raw[pol][metric]), np.array(raw[b][metric]))
+                for b in raw
+                if not _is_extra(b)
+            }
+            row = _rival_row(pol, tests, p_key)
+            if best is None or (row["beats_all"], row["worst_margin"]) > (
+                best["beats_all"],
+                best["worst_margin"],
+            ):
+                best = row
+        if best is not None:
+            per_cell.append({"cell": f"{c['kind']}:{c['n']}:{c['m']}", **best})
+    extra_edge = [k for k in edge if k not in ("LFG", "random") and k.startswith("LFG")]
+    for pol in extra_edge:
+        tests = {
+            b: paired_difference(np.array(edge[pol]), np.array(edge[b]))
+            for b in edge
+            if b not in extra_edge
+        }
+        per_cell.append({"cell": "edge", **_rival_row(pol, tests, "p_ttest")})
+    held = sum(r["beats_all"] for r in per_cell)
+    return {
+        "played": bool(per_cell),
+        "holds": bool(per_cell) and held == len(per_cell),
+        "cells_holding": held,
+        "cells_beating_baselines": sum(r["beats_baselines"] for r in per_cell),
+        "cells": per_cell,
+    }
+
+
+def _rival_row(pol: str, tests: dict[str, dict], p_key: str) -> dict[str, Any]:
+    """One policy's paired tests against its rivals, summarised: does it beat them all?"""
+    worst_name, worst = min(tests.items(), key=lambda kv: kv[1]["mean"])
+    won = {b for b, t in tests.items() if t["mean"] > 0 and t["significant"]}
+    return {
+        "policy": pol,
+        "beats_all": won == set(tests),
+        # The paper's baselines alone (not its LFG rows, LFG_edge being "LFG", nor ours).
+        "beats_baselines": all(b in won for b in tests if b in PAPER_BASELINES),
+        "worst_margin": worst["mean"],
+        "worst_rival": worst_name,
+        "worst_p": max(t[p_key] for t in tests.values()),
+        "tests": {b: {"mean": t["mean"], "p": t[p_key]} for b, t in tests.items()},
+    }
+
+
 def refresh_verdicts(results: dict[str, Any]) -> dict[str, Any]:
     """Recompute the verdicts of cached claims and sensitivity sections from their per-game
     results, so that a report always applies the current criteria (no game is replayed)."""
@@ -202,6 +288,7 @@ def verdicts(result: dict[str, Any]) -> dict[str, Any]:
         "cooperative": _cooperative([c for c in cells if c["kind"] == "cooperative"]),
         "edge": _edge(result["edge"]),
         "blocking": _blocking(adv),
+        "planner": _planner(cells, result["edge"]),
     }
 
 

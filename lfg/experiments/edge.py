@@ -19,6 +19,7 @@ from lfg.game.config import GameConfig
 from lfg.game.core import reset_batch
 from lfg.game.rollout import play
 from lfg.humans.presets import HumanPreset, edge_humans, load_humans
+from lfg.planning.registry import make_policy, policy_spec
 from lfg.planning.task import TaskSpec
 
 
@@ -44,6 +45,18 @@ def smooth(x: np.ndarray, window: int) -> np.ndarray:
     c = np.cumsum(np.pad(x, [(0, 0)] * (x.ndim - 1) + [(window, 0)]), axis=-1)
     n = np.minimum(np.arange(1, x.shape[-1] + 1), window)
     return (c[..., window:] - c[..., :-window]) / n
+
+
+def edge_policies(model: Any, horizon: int, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The edge task's robots: "LFG" (LFG_edge, Eq. 2/3), "random", then `extra` by name."""
+    pols = {
+        "LFG": make_policy("LFG_edge", "edge", model, horizon=horizon),
+        "random": make_policy("random", "edge"),
+    }
+    for name in extra:
+        # With their own defaults: k = `horizon` would replace LFG_plan_edge's EDGE_PLAN.
+        pols[name] = make_policy(name, "edge", model if policy_spec(name).needs_model else None)
+    return pols
 
 
 def run_edge_task(

@@ -48,7 +48,7 @@ def plot_fig5(models: dict[str, Any], path: Path) -> Path:
 def plot_fig7(res: dict[str, Any], path: Path) -> Path:
     """Smoothed w_{i,r} over time, mean over tasks (paper Fig. 7)."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    colors = {"LFG": "tab:orange", "random": "grey"}
+    colors = {"LFG": "tab:orange", "random": "grey", "LFG_plan_edge": "tab:blue"}
     for name, r in res.items():
         curve = r.smoothed.mean(axis=0)
         c = colors.get(name)
@@ -64,14 +64,15 @@ def plot_fig7(res: dict[str, Any], path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
-    """Mean game time against the number of players, adversarial m = 2 (paper Fig. 8)."""
+def plot_fig8(cells: dict[str, Any], path: Path, extra: tuple[str, ...] = ()) -> Path:
+    """Mean game time against the number of players, adversarial m = 2 (paper Fig. 8), with
+    the `extra` rows of ours that were played (no paper line)."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
     adv = sorted(
         (c for c in cells.values() if c["kind"] == "adversarial" and c["m"] == 2),
         key=lambda c: c["n"],
     )
-    for i, pol in enumerate(paper.ADVERSARIAL_POLICIES):
+    for i, pol in enumerate((*paper.ADVERSARIAL_POLICIES, *extra)):
         ns = [c["n"] for c in adv if pol in c["summary"]]
         if not ns:
             continue
@@ -86,13 +87,16 @@ def plot_fig8(cells: dict[str, Any], path: Path) -> Path:
             marker="o",
             capsize=3,
             color=color,
-            label=pol,
+            label=pol if pol in paper.TABLE_II else f"{pol} (ours)",
+            ls="--" if pol not in paper.TABLE_II else "-",
         )
+        if pol not in paper.TABLE_II:
+            continue
         pn = sorted(paper.TABLE_II[pol])
         ax.plot(pn, [paper.TABLE_II[pol][n][0] for n in pn], ls=":", color=color)
     ax.set_xlabel("number of players n (m = 2 goals)")
     ax.set_ylabel("game time (steps)")
-    ax.set_title("solid: ours (95% CI); dotted: the paper", fontsize=8)
+    ax.set_title("solid: ours (95% CI); dotted: the paper; dashed: rows not in it", fontsize=8)
     ax.legend(fontsize=7)
     return _save(fig, path)
 

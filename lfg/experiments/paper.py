@@ -45,13 +45,6 @@ COOPERATIVE_POLICIES = (
     "to_goal_farthest_player",
 )
 
-# Our rows beside the paper's in Tables II-IV (not the paper's: no published numbers),
-# e.g. ("LFG_plan_closest",): the reproduction plays and reports every name listed here.
-# Empty by default: one such row adds about 3.5 minutes to `lfg reproduce` (estimated,
-# docs/planning.md), past its 15-minute budget, and the planner does not yet beat the
-# paper's LFG rows (docs/planning.md, "Planners that predict responses").
-PLAN_POLICIES: tuple[str, ...] = ()
-
 # Table II (m = 2): policy -> {n: (mean, std)} game time over 50 games.
 TABLE_II = {
     "LFG_closest_pursuer": {

@@ -37,6 +37,10 @@ SECTIONS = (
 # hour) and "transfer" (leave-one-scene-out fine-tuning on ETH/UCY, about 5 minutes).
 OPT_IN_SECTIONS = ("sensitivity", "transfer")
 DEFAULT_SECTIONS = tuple(s for s in SECTIONS if s not in OPT_IN_SECTIONS)
+# Our robot policies, played beside the paper's rows on the same games (Tables II-IV,
+# Fig. 7 and the claims), each in the tasks its registry entry names: the planners that
+# predict responses (docs/planning.md) and the edge task's scripted leader.
+EXTRA_ROWS = ("LFG_plan_closest", "LFG_plan_edge", "lead_from_ahead")
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,10 @@ class ReproduceConfig:
         xla_opt_level: XLA's backend (LLVM) optimisation level for the run's worker
             processes (0-3; None: leave `XLA_FLAGS` as it is). 1 compiles about 25 %
             faster than XLA's default 2 and gives the same numbers (docs/reproduction.md).
+        extra_rows: robot policies of ours (registry names) played beside the paper's rows
+            on the same games, each in the tasks it is registered for: Tables II-IV for
+            adversarial/cooperative ones, Fig. 7 for edge ones, and the claims (default
+            `EXTRA_ROWS`; () plays the paper's rows only).
     """
 
     out: Path
@@ -119,6 +127,7 @@ class ReproduceConfig:
     sizes_override: Sizes | None = None
     compile_cache: str | None = "default"
     xla_opt_level: int | None = 1
+    extra_rows: tuple[str, ...] = EXTRA_ROWS
 
     def __post_init__(self) -> None:
         from lfg.experiments.backend import BACKENDS
@@ -134,6 +143,13 @@ class ReproduceConfig:
         from lfg.experiments.compile_cache import check_opt_level
 
         check_opt_level(self.xla_opt_level)
+        check_extra_rows(self.extra_rows)
+
+    def rows_for(self, kind: str) -> tuple[str, ...]:
+        """The extra rows registered for task `kind` ("adversarial", "cooperative", "edge")."""
+        from lfg.planning.registry import policy_spec
+
+        return tuple(p for p in self.extra_rows if kind in policy_spec(p).tasks)
 
     @property
     def preset(self):
@@ -166,6 +182,22 @@ class ReproduceConfig:
 
 
 TASK_CELL_KINDS = ("adversarial", "cooperative")
+
+
+def check_extra_rows(rows: tuple[str, ...]) -> None:
+    """Refuse extra rows that are not registered robot policies, or that are the paper's."""
+    from lfg.planning.registry import policy_names, policy_spec
+
+    paper_rows = set(paper.ADVERSARIAL_POLICIES + paper.COOPERATIVE_POLICIES + ("LFG_edge",))
+    for name in rows:
+        if name not in policy_names():
+            raise LfgError("extra_rows", f"unknown robot policy {name!r}; allowed {policy_names()}")
+        if name in paper_rows:
+            raise LfgError("extra_rows", f"{name!r} is one of the paper's rows, played anyway")
+        if not {"adversarial", "cooperative", "edge"} & set(policy_spec(name).tasks):
+            raise LfgError("extra_rows", f"{name!r} is not registered for any task of the paper")
+    if len(set(rows)) != len(rows):
+        raise LfgError("extra_rows", f"names a policy twice: {list(rows)}")
 
 
 def parse_cells(specs: tuple[str, ...]) -> list[tuple[str, int, int]]:
@@ -549,18 +581,22 @@ def section_transfer(run: Run) -> dict[str, Any]:
     return res
 
 
-def fig7_job(model_path: str, n_tasks: int, seed: int, steps: int, humans: dict, horizon: int):
-    """Fig. 7's edge task for LFG_edge and random: name -> `EdgeResult`."""
-    from lfg.experiments.edge import run_edge_task
+def fig7_job(
+    model_path: str,
+    n_tasks: int,
+    seed: int,
+    steps: int,
+    humans: dict,
+    horizon: int,
+    extra: tuple[str, ...] = (),
+):
+    """Fig. 7's edge task for LFG_edge, random and `extra` rows: name -> `EdgeResult`."""
+    from lfg.experiments.edge import edge_policies, run_edge_task
     from lfg.humans.presets import from_dict
     from lfg.model.checkpoint import load_model
-    from lfg.planning.registry import make_policy
 
     model = load_model(model_path)
-    pols = {
-        "LFG": make_policy("LFG_edge", "edge", model, horizon=horizon),
-        "random": make_policy("random", "edge"),
-    }
+    pols = edge_policies(model, horizon, tuple(extra))
     return run_edge_task(
         model, pols, n_tasks=n_tasks, seed=seed, steps=steps, humans=from_dict(humans)
     )
@@ -578,6 +614,7 @@ def section_fig7(run: Run) -> Jobs:
         s.max_steps,
         run.cfg.preset.to_dict(),
         run.cfg.horizon,
+        run.cfg.rows_for("edge"),
     )
 
     def finish(results: list[Any]) -> dict[str, Any]:
@@ -587,7 +624,7 @@ def section_fig7(run: Run) -> Jobs:
             k: {"mean": v.mean, "per_task": v.w_ir.mean(axis=1).tolist()} for k, v in res.items()
         }
 
-    return Jobs([(fig7_job, args)], finish, costs=[2.0 * s.fig7_tasks])
+    return Jobs([(fig7_job, args)], finish, costs=[2.0 * s.fig7_tasks * (1 + len(args[-1]))])
 
 
 def _cells(s: Sizes, cfg: ReproduceConfig | None = None) -> list[tuple[str, str, int, int, int]]:
@@ -617,7 +654,7 @@ def section_tables(run: Run) -> Jobs:
     runs, keys = [], []
     for table, kind, n, m, games in _cells(run.cfg.sizes, run.cfg):
         pols = paper.ADVERSARIAL_POLICIES if kind == "adversarial" else paper.COOPERATIVE_POLICIES
-        pols = pols + paper.PLAN_POLICIES
+        pols = pols + run.cfg.rows_for(kind)
         seed = run.cfg.seed + 100 * n + m
         for pol in pols:
             runs.append((kind, n, m, games, seed, pol, None))
@@ -626,14 +663,36 @@ def section_tables(run: Run) -> Jobs:
     return Jobs(calls, lambda results: _tables_result(run, keys, split(results)[0]), costs)
 
 
+PAPER_LFG_ROWS = ("LFG_closest_pursuer", "LFG_influential_pursuer")
+
+
+def cell_comparisons(raw: dict[str, dict], kind: str) -> dict[str, dict]:
+    """Paired tests of one cell: every LFG row minus every baseline, and every extra row
+    minus each of the paper's LFG rows ("A - B" -> `stats.paired_difference` or
+    `paired_rate_difference`)."""
+    from lfg.experiments.stats import paired_difference, paired_rate_difference
+
+    metric, diff = (
+        ("game_time", paired_difference)
+        if kind == "adversarial"
+        else ("success", paired_rate_difference)
+    )
+    pairs = [(a, b) for a in raw if a.startswith("LFG") for b in raw if not b.startswith("LFG")]
+    pairs += [
+        (a, b)
+        for a in raw
+        if a not in PAPER_LFG_ROWS and a.startswith("LFG")
+        for b in PAPER_LFG_ROWS
+        if b in raw
+    ]
+    return {
+        f"{a} - {b}": diff(np.array(raw[a][metric]), np.array(raw[b][metric])) for a, b in pairs
+    }
+
+
 def _tables_result(run: Run, keys: list[tuple], results: list[dict]) -> dict[str, Any]:
     from lfg.experiments.figures import plot_fig8
-    from lfg.experiments.stats import (
-        paired_difference,
-        paired_rate_difference,
-        summarize,
-        summarize_rate,
-    )
+    from lfg.experiments.stats import summarize, summarize_rate
 
     cells: dict[str, Any] = {}
     for (_table, kind, n, m, pol), r in zip(keys, results, strict=True):
@@ -643,19 +702,11 @@ def _tables_result(run: Run, keys: list[tuple], results: list[dict]) -> dict[str
         raw = c["raw"]
         if c["kind"] == "adversarial":
             c["summary"] = {p: summarize(np.array(v["game_time"])) for p, v in raw.items()}
-            metric, diff = "game_time", paired_difference
         else:
             c["summary"] = {p: summarize_rate(np.array(v["success"])) for p, v in raw.items()}
-            metric, diff = "success", paired_rate_difference
-        c["paired"] = {
-            f"{a} - {b}": diff(np.array(raw[a][metric]), np.array(raw[b][metric]))
-            for a in raw
-            if a.startswith("LFG")
-            for b in raw
-            if not b.startswith("LFG")
-        }
-    plot_fig8(cells, run.out / "fig8.png")
-    return {"cells": cells}
+        c["paired"] = cell_comparisons(raw, c["kind"])
+    plot_fig8(cells, run.out / "fig8.png", extra=run.cfg.extra_rows)
+    return {"cells": cells, "extra_rows": list(run.cfg.extra_rows)}
 
 
 ANIMATIONS = (
@@ -728,6 +779,9 @@ def _design(run: Run):
         adversarial_games=s.claims_adversarial_games,
         cooperative_games=s.claims_cooperative_games,
         edge_tasks=s.claims_edge_tasks,
+        adversarial_rows=run.cfg.rows_for("adversarial"),
+        cooperative_rows=run.cfg.rows_for("cooperative"),
+        edge_rows=run.cfg.rows_for("edge"),
     )
 
 
@@ -751,7 +805,8 @@ def _cell_jobs(
         planners = sum(policy_spec(p).needs_model for p, _ in pols)
         # Measured: a planner's game costs about 10x a baseline's; both pay a compile.
         costs.append(8.0 + 0.02 * games * n * planners if planners else 3.0 + 0.001 * games)
-    costs += [2.0 * max(1, int(args[1])) for _, args in extra]
+    # An edge job: (model, tasks, seed, steps, humans, k, extra rows).
+    costs += [2.0 * max(1, int(args[1])) * (1 + len(args[6])) for _, args in extra]
 
     def split(results: list[Any]) -> tuple[list[dict], list[Any]]:
         return tasks.ungroup(members, results[: len(jobs)]), results[len(jobs) :]
@@ -766,7 +821,15 @@ def _design_jobs(run: Run, design, humans: dict[str, Any]) -> tuple[list, list[f
 
     path = run.model_path("3p")
     runs, keys = design_runs(design)
-    edge = (path, design.edge_tasks, design.seed, run.cfg.sizes.max_steps, humans, run.cfg.horizon)
+    edge = (
+        path,
+        design.edge_tasks,
+        design.seed,
+        run.cfg.sizes.max_steps,
+        humans,
+        run.cfg.horizon,
+        design.edge_rows,
+    )
     calls, costs, split = _cell_jobs(run, runs, humans, [(run_edge_job, edge)])
 
     def finish(results: list[Any]) -> dict[str, Any]:
@@ -838,7 +901,7 @@ def _claims_from_tables(run: Run) -> dict[str, Any]:
         "cells": {
             k: {f: c[f] for f in ("kind", "n", "m", "raw")} for k, c in tables["cells"].items()
         },
-        "edge": {"LFG": fig7["LFG"]["per_task"], "random": fig7["random"]["per_task"]},
+        "edge": {k: v["per_task"] for k, v in fig7.items() if isinstance(v, dict)},
     }
     out["verdicts"] = verdicts(out)
     return out

@@ -205,8 +205,10 @@ def group_runs(
     """Group single-policy runs into `run_cell_job` argument tuples.
 
     runs: (kind, n_players, n_goals, n_games, seed, policy, planner or None) tuples. Runs on
-    the same games share a job, one for the simple baselines and one for the LFG policies
-    (these two compile apart anyway, and splitting them lets two workers share a cell).
+    the same games share a job per family of policies that share a compilation: one for the
+    simple baselines, one per builder of the others (the paper's LFG rows differ only in
+    traced fields; the planners of `plan_policy` compile apart from them), so a pool's
+    workers can share a cell.
     Returns the jobs, LFG jobs first (the longest first, for a pool of workers), and for each
     job the indices of the runs it answers.
     """
@@ -214,9 +216,10 @@ def group_runs(
 
     groups: dict[tuple, list[int]] = {}
     for i, (kind, n, m, games, seed, policy, _planner) in enumerate(runs):
-        lfg = not policy_spec(policy).switchable
-        groups.setdefault((lfg, kind, n, m, games, seed), []).append(i)
-    order = sorted(groups, key=lambda g: (not g[0], -g[2] * g[4]))
+        spec = policy_spec(policy)
+        family = "" if spec.switchable else spec.build.__qualname__
+        groups.setdefault((family, kind, n, m, games, seed), []).append(i)
+    order = sorted(groups, key=lambda g: (not g[0], -g[2] * g[4], g[0]))
     jobs = [
         (
             *g[1:],

@@ -180,6 +180,20 @@ def _fig7(rep: Report, r: dict[str, Any]) -> None:
         f"Verdict: the LFG robot {'raises' if lfg > rnd else 'does not raise'} w_{{i,r}} "
         f"above the random robot ({lfg:.2f} vs {rnd:.2f}; paper 0.73 vs 0.26)."
     )
+    robots = {k: np.array(v["per_task"]) for k, v in r.items() if isinstance(v, dict)}
+    ours = [k for k in robots if k not in ("LFG", "random")]
+    if ours:
+        from lfg.experiments.stats import paired_difference
+
+        parts = []
+        for a in ours:
+            for b in (x for x in robots if x != a):
+                d = paired_difference(robots[a], robots[b])
+                parts.append(f"{a} - {b} {d['mean']:+.2f} (p = {d['p_ttest']:.3f})")
+        rep.text(
+            "Our rows (not the paper's; LFG is LFG_edge), per-task mean w_{i,r} paired over "
+            f"the {len(robots['LFG'])} tasks: " + "; ".join(parts) + "."
+        )
     rep.image("fig7.png", "Fig. 7: smoothed w_{i,r} over time, mean over tasks")
 
 
@@ -201,7 +215,7 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
             "n",
             lambda c: c["m"] == 2,
             paper.TABLE_II,
-            paper.ADVERSARIAL_POLICIES + paper.PLAN_POLICIES,
+            paper.ADVERSARIAL_POLICIES,
         ),
         (
             "Table III: adversarial game time, n = 4 (mean ± sd)",
@@ -209,7 +223,7 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
             "m",
             lambda c: c["n"] == 4,
             paper.TABLE_III,
-            paper.ADVERSARIAL_POLICIES + paper.PLAN_POLICIES,
+            paper.ADVERSARIAL_POLICIES,
         ),
         (
             "Table IV: cooperative success rate, n = 4 [95% CI]",
@@ -217,10 +231,10 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
             "m",
             lambda c: True,
             paper.TABLE_IV,
-            paper.COOPERATIVE_POLICIES + paper.PLAN_POLICIES,
+            paper.COOPERATIVE_POLICIES,
         ),
     )
-    for title, kind, axis, keep, ref, pols in specs:
+    for title, kind, axis, keep, ref, paper_pols in specs:
         rep.heading(title)
         cs = sorted(
             (c for c in cells.values() if c["kind"] == kind and keep(c)), key=lambda c: c[axis]
@@ -228,6 +242,9 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
         if not cs:
             rep.text("Not run at these sizes.")
             continue
+        # The paper's rows, then ours (every other row the run played), in the run's order.
+        played = dict.fromkeys(p for c in cs for p in c["summary"])
+        pols = [*paper_pols, *(p for p in played if p not in paper_pols)]
         header = (
             ["policy"]
             + [f"{axis}={c[axis]} ours" for c in cs]
@@ -247,6 +264,9 @@ def _tables(rep: Report, r: dict[str, Any]) -> None:
             rows.append([pol] + [_cell_text(c, pol) for c in cs] + paper_cells)
         rep.table(header, rows)
         rep.text("Verdict: " + _verdict(cs, kind, axis) + " " + _vs_paper(cs, kind, axis, ref))
+        ours = [p for p in pols if p not in paper_pols and p.startswith("LFG")]
+        if ours:
+            rep.text(_extra_verdict(cs, ours, axis))
     rep.image("fig8.png", "Fig. 8: adversarial game time against the number of players")
 
 
@@ -269,11 +289,37 @@ def _vs_paper(cs: list[dict[str, Any]], kind: str, axis: str, ref: dict) -> str:
     return ("Against the paper: " + "; ".join(parts) + ".") if parts else ""
 
 
+def _extra_verdict(cs: list[dict[str, Any]], ours: list[str], axis: str) -> str:
+    """Each of our rows against the baselines and the paper's LFG rows, cell by cell."""
+    parts = []
+    for pol in ours:
+        cells = []
+        for c in cs:
+            tests = {
+                k.split(" - ")[1]: d for k, d in c["paired"].items() if k.startswith(pol + " ")
+            }
+            if not tests:
+                continue
+            won = [b for b, d in tests.items() if d["mean"] > 0 and d["significant"]]
+            worst_b, worst = min(tests.items(), key=lambda kv: kv[1]["mean"])
+            cells.append(
+                f"{axis}={c[axis]}: beats {len(won)} of {len(tests)} rivals"
+                f" (worst {worst_b} {worst['mean']:+.2f})"
+            )
+        parts.append(f"{pol} (ours, not the paper's): " + "; ".join(cells))
+    return (
+        "Our rows, paired on the same games against every baseline and the paper's LFG rows "
+        "(p < 0.05): " + ". ".join(parts) + "."
+    )
+
+
 def _verdict(cs: list[dict[str, Any]], kind: str, axis: str) -> str:
     lines = []
     total = sig = 0
     for c in cs:
-        for d in c["paired"].values():
+        for key, d in c["paired"].items():
+            if key.split(" - ")[1].startswith("LFG"):
+                continue  # ours against the paper's rows: reported by `_extra_verdict`
             total += 1
             sig += d["mean"] > 0 and d["significant"]
         key = "mean" if kind == "adversarial" else "rate"
@@ -303,6 +349,20 @@ def _claim_cell(v: dict[str, Any], claim: str) -> str:
         return (
             f"{mark} ({comp}; {adv} advantage at the largest m; slope "
             f"{v['slope_per_goal']:+.3f}/goal; " + "; ".join(parts) + ")"
+        )
+    if claim == "planner":
+        if not v.get("played"):
+            return "not played (no extra rows)"
+        parts = [
+            f"{c['cell']}: {c['policy'].removeprefix('LFG_')} worst {c['worst_margin']:+.2f} "
+            f"vs {c['worst_rival']}, p <= {c['worst_p']:.3f}"
+            for c in v["cells"]
+        ]
+        return (
+            f"{mark} ({v['cells_holding']}/{len(v['cells'])} cells beat every rival, "
+            f"{v.get('cells_beating_baselines', 0)}/{len(v['cells'])} every paper baseline; "
+            + "; ".join(parts)
+            + ")"
         )
     if claim == "blocking":
         parts = [f"{c['cell']}: {c['difference']:+.1f} steps (p={c['p']:.3f})" for c in v["cells"]]

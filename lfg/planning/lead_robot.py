@@ -1,9 +1,11 @@
-"""`lead_from_ahead`: the edge task's scripted leader (ours), a baseline without a model.
+"""`lead_from_ahead`: a scripted leader (ours), a baseline without a model.
 
-It plays the planner's closed-loop lead macro (`plan_lead.LeadMacro`) at every step on the
-task's human: it gets ahead of the human and walks on, turning it away from its goal. It
-reads only positions and their smoothed history. It shows what leading alone achieves, and
-so how much of the gap between the model-based planners and a human who follows is theirs.
+It plays the planner's closed-loop lead macro (`plan_lead.LeadMacro`) at every step: it
+gets ahead of a human and walks on, turning the human away from its nearest goal. The
+human is the task's (edge task) or, where the task names none (adversarial), the human
+nearest the robot, chosen again every step. It reads only positions and their smoothed
+history. It shows what leading alone achieves, and so how much of what the model-based
+planners achieve is theirs.
 """
 
 from __future__ import annotations
@@ -23,15 +25,17 @@ from lfg.planning.task import TaskSpec
 
 
 class LeadMemory(eqx.Module):
-    """target: (G,) int32 the human to lead; vel: (G, 2) its smoothed velocity."""
+    """given: (G,) int32 the task's human (-1: none, lead the nearest); vel: (G, A, 2) the
+    agents' smoothed velocities."""
 
-    target: jax.Array
+    given: jax.Array
     vel: jax.Array
 
 
 @dataclass(frozen=True)
 class LeadRobot:
-    """Always the lead macro, on `task.target_human` (human 0 where the task names none).
+    """Always the lead macro, on `task.target_human`, or on the human nearest the robot
+    where the task names none.
 
     Attributes:
         macro: the lead macro's settings.
@@ -45,20 +49,22 @@ class LeadRobot:
     def init(self, key, state: GameState, config: GameConfig, task: TaskSpec) -> LeadMemory:
         if state.t.ndim != 1:
             raise LfgError("state", "lead_from_ahead takes a batch-last state with one batch axis")
-        g = state.t.shape[0]
-        target = jnp.broadcast_to(jnp.maximum(task.target_human, 0), (g,)).astype(jnp.int32)
-        return LeadMemory(target, jnp.zeros((g, 2), jnp.float32))
+        g, a = state.t.shape[0], state.agent_pos.shape[0]
+        given = jnp.broadcast_to(task.target_human, (g,)).astype(jnp.int32)
+        return LeadMemory(given, jnp.zeros((g, a, 2), jnp.float32))
 
     def act(self, key, rs: LeadMemory, state: GameState, config: GameConfig):
         pos = batch_first_positions(state)  # (G, A, 2)
-        now = pick_rows(jnp.moveaxis(state.agent_vel, -1, 0), rs.target)
-        vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * now
+        vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * jnp.moveaxis(state.agent_vel, -1, 0)
+        robot = pos[:, config.robot_index]
+        gap = jnp.linalg.norm(pos[:, : config.n_humans] - robot[:, None], axis=-1)  # (G, H)
+        target = jnp.where(rs.given >= 0, rs.given, jnp.argmin(gap, 1)).astype(jnp.int32)
         action = self.macro.action(
-            pos[:, config.robot_index],
-            pick_rows(pos, rs.target),
-            vel,
+            robot,
+            pick_rows(pos, target),
+            pick_rows(vel, target),
             jnp.moveaxis(state.goal_pos, -1, 0),
             jnp.moveaxis(state.goal_alive, -1, 0),
             state.t,
         )
-        return action, LeadMemory(rs.target, vel)
+        return action, LeadMemory(rs.given, vel)

@@ -45,6 +45,9 @@ from lfg.planning.plan_predict import ResponseModel, predict_responses
 from lfg.planning.plan_search import best_sequence, macro_sequences
 from lfg.planning.task import TaskSpec
 
+# What the planner does when no sequence changes the objective by more than `flat`.
+FALLBACKS = ("pursue", "lead")
+
 
 def _lead_macro(v: Any) -> LeadMacro | None:
     """A `LeadMacro`, from itself, True (the defaults) or a dict of its fields (JSON)."""
@@ -90,6 +93,19 @@ def team_goal(graph: OnlineGraph, target: jax.Array, n_humans: int) -> jax.Array
     return jnp.where(counts.max(1) > 0, jnp.argmax(counts, 1), jnp.argmax(rows, 1)).astype(
         jnp.int32
     )
+
+
+def quorum_distance(
+    humans: jax.Array, goal_pos: jax.Array, alive: jax.Array, needed: int
+) -> jax.Array:
+    """(...) how far the humans are from capturing a goal: over the live goals, the least
+    distance within which `needed` humans stand of it (the `needed`-th nearest human).
+
+    humans (..., G, H, 2); goal_pos (G, M, 2); alive (G, M) bool.
+    """
+    d = jnp.linalg.norm(humans[..., :, None, :] - goal_pos[:, None], axis=-1)  # (..., G, H, M)
+    kth = jnp.sort(d, axis=-2)[..., needed - 1, :]  # (..., G, M)
+    return jnp.where(alive, kth, 1e3).min(-1)  # no live goal: far (no inf in the sums)
 
 
 def observe_rows(
@@ -157,6 +173,12 @@ class PlanPolicy(eqx.Module):
             cheaper); False: every row (an objective that reads other rows needs it).
         leading: add the closed-loop lead macro (`plan_lead.LeadMacro`) to every segment's
             macro set; None: open-loop macros only.
+        quorum_weight: adds this times the predicted quorum distance (`quorum_distance`, in
+            units of 100) at every predicted model observation to the objective (0: off).
+            Adversarial: how far the humans are from capturing any goal.
+        fallback: what the robot does when the objective is flat (spread < `flat`):
+            "pursue" the point `lead` steps ahead of the target (as `LFGPolicy`), or "lead"
+            the target with the lead macro (needs `leading`).
     """
 
     params: Any
@@ -181,10 +203,16 @@ class PlanPolicy(eqx.Module):
     response: ResponseModel = eqx.field(static=True, default=ResponseModel())
     score_rows: bool = eqx.field(static=True, default=True)
     leading: LeadMacro | None = eqx.field(static=True, default=None, converter=_lead_macro)
+    fallback: str = eqx.field(static=True, default="pursue")
+    quorum_weight: float = eqx.field(static=True, default=0.0)
 
     def __check_init__(self) -> None:
         ds = int(self.params.config.downsample)
         k = self.horizon
+        if self.fallback not in FALLBACKS:
+            raise LfgError("fallback", f"must be one of {list(FALLBACKS)}, got {self.fallback!r}")
+        if self.fallback == "lead" and self.leading is None:
+            raise LfgError("fallback", "'lead' needs the lead macro (leading=true)")
         if not isinstance(k, int) or k < ds or k % ds:
             raise LfgError("k", f"the horizon must be a positive multiple of {ds}, got {k!r}")
         if sum(self.segment_lengths) != k:
@@ -340,6 +368,10 @@ class PlanPolicy(eqx.Module):
                 return stream, self.objective(w, tgt, rs.task, config, **extra)
 
             _, values = jax.lax.scan(one, stream, seen)  # (n_obs, S, G)
+        if self.quorum_weight:
+            needed = min(config.needed, config.n_humans)
+            q = quorum_distance(future[idx][..., : config.n_humans, :], goal_pos, alive, needed)
+            values = values + self.quorum_weight * q / 100.0
         weights = self.discount ** jnp.arange(values.shape[0], dtype=jnp.float32)
         return jnp.tensordot(weights, values, axes=1)
 
@@ -376,9 +408,12 @@ class PlanPolicy(eqx.Module):
                 t,
             )
             planned = jnp.where(planned == LEAD, led, planned)
-        # Pursuit is recomputed every step (the target moves), not held.
-        ahead = pick_rows(pos, rs.target) + self.lead * pick_rows(rs.vel, rs.target)
-        chase = move_toward(pos[:, config.robot_index].T, ahead.T, config.robot_speed)
+        if self.fallback == "lead":
+            chase = led
+        else:
+            # Pursuit is recomputed every step (the target moves), not held.
+            ahead = pick_rows(pos, rs.target) + self.lead * pick_rows(rs.vel, rs.target)
+            chase = move_toward(pos[:, config.robot_index].T, ahead.T, config.robot_speed)
         action = jnp.where(rs.chase, chase, planned).astype(jnp.int32)
         return action, eqx.tree_at(lambda s: s.since, rs, rs.since + 1)
 
@@ -393,14 +428,29 @@ EDGE_PLAN: dict[str, Any] = {
 }
 
 
+# The adversarial planner's defaults (chosen on the tuning seeds, docs/planning.md): the
+# lead macro among the sequences and as the fallback when the objective is flat, and the
+# predicted quorum distance beside Eq. 4.
+ADVERSARIAL_PLAN: dict[str, Any] = {
+    "leading": LeadMacro(),
+    "fallback": "lead",
+    "quorum_weight": 5.0,
+}
+
+
 def plan_pursuer(model: Any, target: str, task_kind: str, **kw: Any) -> PlanPolicy:
     """`LFG_plan_closest` / `LFG_plan_influential` / `LFG_plan_edge`.
 
-    Adversarial: Eq. 4 with both terms (`Distract`); cooperative: Eq. 5 plus w_{i*, g*}
-    (`GuideToGoal`); edge: w_{i, r} (`FollowRobot`), each summed over the horizon. The edge
-    task starts from `EDGE_PLAN`; a given horizon, segments or macros replace its three
-    shape settings together.
+    Adversarial: Eq. 4 with both terms (`Distract`) plus the quorum distance, from
+    `ADVERSARIAL_PLAN` (each of its settings can be given); cooperative: Eq. 5 plus
+    w_{i*, g*} (`GuideToGoal`); edge: w_{i, r} (`FollowRobot`), each summed over the
+    horizon. The edge task starts from `EDGE_PLAN`; a given horizon, segments or macros
+    replace its three shape settings together.
     """
+    if task_kind == "adversarial":
+        kw = {**ADVERSARIAL_PLAN, **kw}
+        if kw.get("leading") is None and kw.get("fallback") == "lead":
+            kw["fallback"] = "pursue"  # the lead macro turned off: its fallback with it
     if task_kind == "edge":
         shape = ("horizon", "segments", "macros")
         base = {"leading": EDGE_PLAN["leading"]}

@@ -108,8 +108,9 @@ for _spec in (
     PolicySpec(
         "lead_from_ahead",
         _simple(LeadRobot),
-        tasks=("edge",),
-        summary="no model: walks close ahead of the task's human, turning it off its goal",
+        tasks=("edge", "adversarial"),
+        summary="no model: walks close ahead of a human (the task's, else the nearest), "
+        "turning it off its goal",
     ),
     PolicySpec(
         "random", _simple(RandomRobot), summary="a random action each step", switchable=True

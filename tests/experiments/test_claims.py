@@ -73,6 +73,27 @@ def test_verdicts_follow_the_paired_tests():
     assert not weak["advantage_at_max_m"] and not weak["holds"]
 
 
+def test_the_planner_verdict_separates_baselines_from_the_papers_rows():
+    res = fake_result(40, 0.0, 0.15, 0.3)
+    assert not verdicts(res)["planner"]["played"]  # no extra rows: nothing to judge
+    raw = res["cells"]["adversarial:4:2"]["raw"]
+    base = np.array(raw["random"]["game_time"])
+    # Ours: +20 steps over every baseline, about 20 below LFG_closest_pursuer's +40.
+    raw["LFG_plan_closest"] = adv(base + 20 + np.arange(40) % 3)
+    w = np.array(res["edge"]["random"])
+    res["edge"]["LFG_plan_edge"] = list(w + 0.5 + np.arange(6) * 0.01)
+    res["edge"]["lead_from_ahead"] = list(w + 0.1)
+    v = verdicts(res)["planner"]
+    cells = {c["cell"]: c for c in v["cells"]}
+    assert set(cells) == {"adversarial:4:2", "edge"}  # cooperative cells had no extra row
+    a = cells["adversarial:4:2"]
+    assert a["beats_baselines"] and not a["beats_all"]
+    assert a["worst_rival"] == "LFG_closest_pursuer" and a["worst_margin"] < -15
+    e = cells["edge"]
+    assert e["beats_all"] and set(e["tests"]) == {"LFG", "random", "lead_from_ahead"}
+    assert v["cells_holding"] == 1 and v["cells_beating_baselines"] == 2 and not v["holds"]
+
+
 def test_cached_verdicts_are_recomputed_from_the_games():
     from lfg.experiments.claims import refresh_verdicts
 

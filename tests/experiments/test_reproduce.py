@@ -69,6 +69,13 @@ def test_short_reproduction_writes_every_section(tmp_path):
     assert saved["table1"]["rows"][0]["paper"] is not None
     cells = res["tables"]["cells"]
     assert {c["kind"] for c in cells.values()} == {"adversarial", "cooperative"}
+    # Our rows are played on the same games beside the paper's, each in its own tasks.
+    for c in cells.values():
+        assert "LFG_plan_closest" in c["summary"]
+        assert ("lead_from_ahead" in c["summary"]) == (c["kind"] == "adversarial")
+        assert "LFG_plan_closest - LFG_closest_pursuer" in c["paired"]
+    assert set(res["fig7"]) >= {"LFG", "random", "LFG_plan_edge", "lead_from_ahead"}
+    assert "LFG_plan_closest (ours, not the paper's)" in md and "LFG_plan_edge - LFG " in md
     assert "<script" not in (tmp_path / "report.html").read_text()
     # A second run resumes: every section comes from its cache, with the same numbers.
     again = reproduce(cfg, PAPER_SECTIONS)
@@ -96,9 +103,12 @@ def fake_cell_job(kind, n, m, games, seed, policies, model, k, steps, humans=Non
     ]
 
 
-def fake_edge_job(model, n_tasks, seed, steps, humans, k):
+def fake_edge_job(model, n_tasks, seed, steps, humans, k, extra=()):
     rng = np.random.default_rng(seed)
-    return {"LFG": (rng.random(n_tasks) + 1).tolist(), "random": rng.random(n_tasks).tolist()}
+    out = {"LFG": (rng.random(n_tasks) + 1).tolist(), "random": rng.random(n_tasks).tolist()}
+    for i, name in enumerate(extra):
+        out[name] = (rng.random(n_tasks) + 2 - i).tolist()
+    return out
 
 
 def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, monkeypatch):
@@ -112,7 +122,13 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
     res = reproduce(cfg, ("ablations", "claims"))
     assert set(res["claims"]["presets"]) == {"default", "v1"}
     v = res["claims"]["presets"]["v1"]["verdicts"]
-    assert set(v) == {"adversarial", "cooperative", "edge", "blocking"} and v["edge"]["holds"]
+    assert set(v) == {"adversarial", "cooperative", "edge", "blocking", "planner"}
+    assert v["edge"]["holds"]
+    # The fake LFG_plan_edge has the highest w_ir of every robot on every task.
+    planner = {c["cell"]: c for c in v["planner"]["cells"]}
+    assert set(planner) == {"adversarial:4:2", "cooperative:4:2", "cooperative:4:5", "edge"}
+    assert planner["edge"]["beats_all"] and planner["edge"]["policy"] == "LFG_plan_edge"
+    assert set(planner["edge"]["tests"]) == {"LFG", "random", "lead_from_ahead"}
     assert set(res["ablations"]["cells"]) == {"adversarial:4:2", "cooperative:4:3"}
     md = (tmp_path / "report.md").read_text()
     assert "claims under other human models" in md and "ablations" in md
@@ -204,6 +220,30 @@ def test_the_runs_own_model_is_checked_on_the_tables_and_ablations_reuse_their_r
     assert all(c[3] == 12 for c in calls)  # the tables' games and seeds
     row = abl["cells"]["adversarial:4:2"]["rows"]
     assert row["random"] == cells["adversarial:4:2"]["raw"]["random"]
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        (("LFG_plan_closest", "nope"), "unknown robot policy 'nope'"),
+        (("LFG_closest_pursuer",), "one of the paper's rows"),
+        (("LFG_plan_edge", "LFG_plan_edge"), "twice"),
+    ],
+)
+def test_bad_extra_rows_are_refused_by_name(tmp_path, rows, message):
+    from lfg.errors import LfgError
+
+    with pytest.raises(LfgError, match=message) as e:
+        ReproduceConfig(out=tmp_path / "run", extra_rows=rows)
+    assert e.value.field == "extra_rows" and not (tmp_path / "run").exists()
+
+
+def test_extra_rows_go_to_the_tasks_they_are_registered_for(tmp_path):
+    cfg = ReproduceConfig(out=tmp_path)
+    assert cfg.rows_for("adversarial") == ("LFG_plan_closest", "lead_from_ahead")
+    assert cfg.rows_for("cooperative") == ("LFG_plan_closest",)
+    assert cfg.rows_for("edge") == ("LFG_plan_edge", "lead_from_ahead")
+    assert ReproduceConfig(out=tmp_path, extra_rows=()).rows_for("edge") == ()
 
 
 def test_an_unknown_backend_is_refused_before_anything_runs(tmp_path, monkeypatch):

@@ -53,3 +53,23 @@ def test_a_planners_own_horizon_wins_over_the_cells_k():
     assert (pol.horizon, pol.segments, pol.leading is not None) == (40, (10, 30), True)
     (default,) = _playable("adversarial", [("LFG_plan_closest", None)], path, 20)
     assert default.horizon == 20
+
+
+def test_runs_are_grouped_by_the_family_that_shares_a_compilation():
+    from lfg.experiments.tasks import group_runs, ungroup
+
+    pols = ("random", "LFG_plan_closest", "LFG_closest_pursuer", "stay", "LFG_influential_pursuer")
+    runs = [("adversarial", 4, 2, 3, 9, p, None) for p in pols]
+    runs.append(("adversarial", 3, 2, 3, 9, "random", None))
+    jobs, members = group_runs(runs, "model.eqx", 20, 100, None)
+    named = [[p for p, _ in job[5]] for job in jobs]
+    # Model policies first (the larger cell first), the paper's LFG rows together, the
+    # planners of plan_policy apart, the switchable baselines together per cell.
+    assert named[:2] in (
+        [["LFG_closest_pursuer", "LFG_influential_pursuer"], ["LFG_plan_closest"]],
+        [["LFG_plan_closest"], ["LFG_closest_pursuer", "LFG_influential_pursuer"]],
+    )
+    assert named[2:] == [["random", "stay"], ["random"]]
+    # Every run is answered once, in the order given.
+    results = [[{"run": i} for i in idx] for idx in members]
+    assert [r["run"] for r in ungroup(members, results)] == list(range(len(runs)))

@@ -193,7 +193,7 @@ def test_scoring_only_the_target_and_robot_rows_is_exact(kind):
 
 
 def test_defaults_decide_every_step_over_the_held_actions():
-    pol = make_policy("LFG_plan_closest", "adversarial", tiny_params(), horizon=4)
+    pol = make_policy("LFG_plan_closest", "cooperative", tiny_params(), horizon=4)
     assert pol.replan_every == 1 and pol.segment_lengths == (4,)
     seqs = np.asarray(pol.sequences)
     assert seqs.shape == (5, 4) and (seqs == np.arange(5)[:, None]).all()

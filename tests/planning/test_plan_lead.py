@@ -16,7 +16,7 @@ from lfg.game.core import reset_batch
 from lfg.game.rollout import play
 from lfg.humans.presets import edge_humans, load_humans
 from lfg.planning.plan_lead import LEAD, LeadMacro
-from lfg.planning.plan_policy import EDGE_PLAN
+from lfg.planning.plan_policy import ADVERSARIAL_PLAN, EDGE_PLAN, quorum_distance
 from lfg.planning.plan_predict import predict_responses
 from lfg.planning.plan_search import macro_actions, macro_sequences
 from lfg.planning.registry import make_policy, policy_names
@@ -90,9 +90,50 @@ def test_the_edge_planner_defaults_and_their_overrides():
     short = make_policy("LFG_plan_edge", "edge", tiny_params(), horizon=10)
     assert (short.horizon, short.segments, short.sequences.shape) == (10, (), (6, 10))
     assert make_policy("LFG_plan_edge", "edge", tiny_params(), leading=None).leading is None
-    assert make_policy("LFG_plan_closest", "adversarial", tiny_params()).leading is None
+    assert make_policy("LFG_plan_closest", "cooperative", tiny_params()).leading is None
     with pytest.raises(LfgError, match="leading"):
         make_policy("LFG_plan_edge", "edge", tiny_params(), leading={"distanse": 3})
+
+
+def test_the_adversarial_planner_defaults_and_their_overrides():
+    pol = make_policy("LFG_plan_closest", "adversarial", tiny_params(), horizon=4)
+    assert (pol.leading, pol.fallback, pol.quorum_weight) == (
+        ADVERSARIAL_PLAN["leading"],
+        "lead",
+        ADVERSARIAL_PLAN["quorum_weight"],
+    )
+    assert pol.sequences.shape == (6, 4)  # the 5 held actions and the lead macro
+    # Each setting can be given; without the macro the fallback is the pursuit again.
+    off = make_policy("LFG_plan_closest", "adversarial", tiny_params(), horizon=4, leading=None)
+    assert (off.leading, off.fallback, off.sequences.shape) == (None, "pursue", (5, 4))
+    assert (
+        make_policy(
+            "LFG_plan_closest", "adversarial", tiny_params(), horizon=4, quorum_weight=0.0
+        ).quorum_weight
+        == 0.0
+    )
+    with pytest.raises(LfgError, match="fallback"):
+        make_policy("LFG_plan_closest", "adversarial", tiny_params(), horizon=4, fallback="run")
+    with pytest.raises(LfgError, match="fallback.*needs the lead macro"):
+        make_policy("LFG_plan_closest", "cooperative", tiny_params(), horizon=4, fallback="lead")
+
+
+def test_quorum_distance_matches_a_numpy_reference():
+    rng = np.random.default_rng(3)
+    humans = rng.uniform(0, 100, (2, 3, 4, 2)).astype(np.float32)  # (S, G, H, 2)
+    goals = rng.uniform(0, 100, (3, 2, 2)).astype(np.float32)  # (G, M, 2)
+    alive = np.array([[True, True], [True, False], [False, False]])
+    got = np.asarray(quorum_distance(jnp.asarray(humans), jnp.asarray(goals), alive, 2))
+    want = np.zeros((2, 3))
+    for s in range(2):
+        for g in range(3):
+            best = 1e3
+            for m in range(2):
+                if alive[g, m]:
+                    d = sorted(np.hypot(*(humans[s, g] - goals[g, m]).T))
+                    best = min(best, d[1])  # the second nearest: two humans needed
+            want[s, g] = best
+    np.testing.assert_allclose(got, want, rtol=1e-5)
 
 
 def _edge_games(policy, n=4, steps=300):
@@ -111,6 +152,24 @@ def test_lead_from_ahead_is_followed_and_a_random_robot_is_not():
     # The simulator's ground truth: the human's leader is the robot.
     share = lambda tr: float((np.asarray(tr.leader)[:, 0] == config.robot_index).mean())  # noqa: E731
     assert share(led) > 0.3 and share(rand) < 0.05, (share(led), share(rand))
+
+
+def test_lead_from_ahead_leads_the_nearest_human_in_the_adversarial_task():
+    from lfg.experiments.tasks import CellSpec, initial_conditions
+
+    assert "lead_from_ahead" in policy_names("adversarial")
+    cell = CellSpec("adversarial", 4, 2, 6, 11, 200)
+    state, task, key = initial_conditions(cell)
+    preset = load_humans(None)
+    config = preset.game(cell.config())
+    pol = make_policy("lead_from_ahead", "adversarial")
+    rs = pol.init(key, state, config, task)
+    assert (np.asarray(rs.given) == -1).all()  # no task's human: the nearest, every step
+    led = play(key, state, config, preset.humans, pol, task=task)
+    rand = play(key, state, config, preset.humans, make_policy("random", "adversarial"), task=task)
+    # The simulator's ground truth: how often some human follows the robot.
+    share = lambda tr: float((np.asarray(tr.leader) == config.robot_index).any(1).mean())  # noqa: E731
+    assert share(led) > 0.2 and share(rand) < 0.05, (share(led), share(rand))
 
 
 def test_plan_eval_names_a_bad_preset_or_cell_and_exits_2(capsys):
