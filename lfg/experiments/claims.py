@@ -18,7 +18,7 @@ import numpy as np
 from lfg.experiments import paper
 from lfg.experiments.stats import paired_difference, paired_rate_difference
 
-LFG_ROWS = ("LFG_closest_pursuer", "LFG_influential_pursuer")
+LFG_ROWS = paper.LFG_ROWS
 PAPER_BASELINES = {
     p for p in paper.ADVERSARIAL_POLICIES + paper.COOPERATIVE_POLICIES if p not in LFG_ROWS
 }

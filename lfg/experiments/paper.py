@@ -37,6 +37,8 @@ ADVERSARIAL_POLICIES = (
     "to_one_pursuer",
     "to_farthest_goal",
 )
+# The paper's own LFG rows of Tables II-IV (the rest are its baselines).
+LFG_ROWS = ("LFG_closest_pursuer", "LFG_influential_pursuer")
 COOPERATIVE_POLICIES = (
     "LFG_closest_pursuer",
     "LFG_influential_pursuer",

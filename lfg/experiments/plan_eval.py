@@ -2,13 +2,14 @@
 
     python -m lfg.experiments.plan_eval --cells adversarial:4:2 cooperative:4:3 --games 30
 
-plays each chosen cell of Tables II-IV for the new planners, the paper's LFG rows and the
-baselines on the same games (the reproduction's seeds: seed + 100 n + m, base seed 0),
-and the edge task (Fig. 7) for LFG_plan_edge, LFG_edge, lead_from_ahead and random, and
-prints a table of means with spread and the paired p-value of the best new planner against
-each other policy (paired t-test on game time, McNemar on success; `lfg.experiments.stats`).
-`--cells` with no cells plays the edge task only; `--humans` picks the human-model preset.
-Tune on other seeds (`--seed 1000`): docs/planning.md.
+plays each chosen cell of Tables II-IV for the new planners, the paper's LFG rows, the
+baselines and (adversarial) the scripted `lead_from_ahead` on the same games (the
+reproduction's seeds: seed + 100 n + m, base seed 0), and the edge task (Fig. 7) for
+LFG_plan_edge, LFG_edge, lead_from_ahead and random, and prints a table of means with
+spread and the paired p-value of the best new planner against each other policy (paired
+t-test on game time, McNemar on success; `lfg.experiments.stats`). `--cells` with no
+cells plays the edge task only; `--humans` picks the human-model preset. Tune on other
+seeds (`--seed 1000`): docs/planning.md.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from lfg.experiments import paper
 from lfg.experiments.stats import (
     paired_difference,
     paired_rate_difference,
@@ -29,11 +31,12 @@ from lfg.experiments.stats import (
 )
 
 NEW = ("LFG_plan_closest", "LFG_plan_influential")
-PAPER_LFG = ("LFG_closest_pursuer", "LFG_influential_pursuer")
 BASELINES = {
     "adversarial": ("stay", "random", "to_one_pursuer", "to_farthest_goal"),
     "cooperative": ("stay", "random", "to_target_goal", "to_goal_farthest_player"),
 }
+# Our scripted rows, rivals of the new planners but not among the paper's baselines.
+SCRIPTED = {"adversarial": ("lead_from_ahead",), "cooperative": ()}
 
 
 def eval_cell(
@@ -54,7 +57,7 @@ def eval_cell(
     from lfg.humans.presets import load_humans
 
     cell_seed = seed + 100 * n + m
-    others = PAPER_LFG + BASELINES[kind]
+    others = paper.LFG_ROWS + BASELINES[kind] + SCRIPTED[kind]
     rows = [(p, planner) for p in new] + [(p, None) for p in others]
     raw = {}
     preset = load_humans(humans).to_dict()

@@ -663,9 +663,6 @@ def section_tables(run: Run) -> Jobs:
     return Jobs(calls, lambda results: _tables_result(run, keys, split(results)[0]), costs)
 
 
-PAPER_LFG_ROWS = ("LFG_closest_pursuer", "LFG_influential_pursuer")
-
-
 def cell_comparisons(raw: dict[str, dict], kind: str) -> dict[str, dict]:
     """Paired tests of one cell: every LFG row minus every baseline, and every extra row
     minus each of the paper's LFG rows ("A - B" -> `stats.paired_difference` or
@@ -681,8 +678,8 @@ def cell_comparisons(raw: dict[str, dict], kind: str) -> dict[str, dict]:
     pairs += [
         (a, b)
         for a in raw
-        if a not in PAPER_LFG_ROWS and a.startswith("LFG")
-        for b in PAPER_LFG_ROWS
+        if a not in paper.LFG_ROWS and a.startswith("LFG")
+        for b in paper.LFG_ROWS
         if b in raw
     ]
     return {

@@ -274,7 +274,7 @@ def _vs_paper(cs: list[dict[str, Any]], kind: str, axis: str, ref: dict) -> str:
     """How far our LFG numbers are from the paper's, averaged over the table's cells."""
     key = "mean" if kind == "adversarial" else "rate"
     parts = []
-    for pol in ("LFG_closest_pursuer", "LFG_influential_pursuer"):
+    for pol in paper.LFG_ROWS:
         diffs = []
         for c in cs:
             v = ref.get(pol, {}).get(c[axis])
@@ -317,8 +317,8 @@ def _verdict(cs: list[dict[str, Any]], kind: str, axis: str) -> str:
     lines = []
     total = sig = 0
     for c in cs:
-        for key, d in c["paired"].items():
-            if key.split(" - ")[1].startswith("LFG"):
+        for pair, d in c["paired"].items():
+            if pair.split(" - ")[1].startswith("LFG"):
                 continue  # ours against the paper's rows: reported by `_extra_verdict`
             total += 1
             sig += d["mean"] > 0 and d["significant"]

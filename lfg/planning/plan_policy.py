@@ -448,9 +448,9 @@ def plan_pursuer(model: Any, target: str, task_kind: str, **kw: Any) -> PlanPoli
     replace its three shape settings together.
     """
     if task_kind == "adversarial":
-        kw = {**ADVERSARIAL_PLAN, **kw}
-        if kw.get("leading") is None and kw.get("fallback") == "lead":
+        if "leading" in kw and kw["leading"] in (None, False) and "fallback" not in kw:
             kw["fallback"] = "pursue"  # the lead macro turned off: its fallback with it
+        kw = {**ADVERSARIAL_PLAN, **kw}
     if task_kind == "edge":
         shape = ("horizon", "segments", "macros")
         base = {"leading": EDGE_PLAN["leading"]}

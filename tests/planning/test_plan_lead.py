@@ -115,6 +115,8 @@ def test_the_adversarial_planner_defaults_and_their_overrides():
     with pytest.raises(LfgError, match="fallback"):
         make_policy("LFG_plan_closest", "adversarial", tiny_params(), horizon=4, fallback="run")
     with pytest.raises(LfgError, match="fallback.*needs the lead macro"):
+        make_policy("LFG_plan_closest", "adversarial", tiny_params(), leading=None, fallback="lead")
+    with pytest.raises(LfgError, match="fallback.*needs the lead macro"):
         make_policy("LFG_plan_closest", "cooperative", tiny_params(), horizon=4, fallback="lead")
 
 
