@@ -34,7 +34,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--humans",
         default="default",
-        help="human-model preset (default, paper-literal, v1) or FILE.json",
+        help="human-model preset (default, paper-literal, v1, noisy) or FILE.json",
     )
     p.add_argument(
         "--cells",

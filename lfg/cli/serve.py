@@ -35,7 +35,8 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--humans",
         default="default",
-        help="human-model preset (default, paper-literal, v1) or FILE.json for simulated humans",
+        help="human-model preset (default, paper-literal, v1, noisy) or FILE.json for "
+        "simulated humans",
     )
     p.add_argument(
         "--robot",

@@ -19,7 +19,8 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--humans",
         default="default",
-        help="human-model preset (default, paper-literal, v1) or FILE.json: field, noise, body",
+        help="human-model preset (default, paper-literal, v1, noisy) or FILE.json: field, "
+        "noise, body",
     )
     p.add_argument(
         "--noise",

@@ -63,7 +63,7 @@ class Sizes:
     claims_adversarial_games: int = 30
     claims_cooperative_games: int = 60
     claims_edge_tasks: int = 4
-    claims_presets: tuple[str, ...] = ("default", "paper-literal", "v1")
+    claims_presets: tuple[str, ...] = ("default", "paper-literal", "v1", "noisy")
     sweeps: tuple[str, ...] | None = None  # None: every setting of `claims.SWEEPS`
 
 

@@ -28,6 +28,7 @@ from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.humans.assigned import AssignedLeaderHumans
 from lfg.humans.follow import FollowRule
+from lfg.humans.noise import NoiseConfig
 from lfg.humans.potential import FieldConfig
 from lfg.humans.targets import TARGET_RULES, FixedTarget, NearestTarget, SocialTarget
 from lfg.humans.task import TaskHumans
@@ -124,7 +125,16 @@ def _default() -> HumanPreset:
     return HumanPreset(TaskHumans(), body_radius=None, name="default")
 
 
-PRESETS = {"default": _default, "paper-literal": _paper_literal, "v1": _v1}
+def _noisy() -> HumanPreset:
+    """The default humans, noisily rational: each step an action drawn with probability
+    proportional to exp(cos(action, force) / 0.3); that is the field's best action 77 % of
+    the time for uniformly random force directions (often the second best is close)."""
+    return HumanPreset(
+        TaskHumans(noise=NoiseConfig(kind="boltzmann", level=0.3)), body_radius=None, name="noisy"
+    )
+
+
+PRESETS = {"default": _default, "paper-literal": _paper_literal, "v1": _v1, "noisy": _noisy}
 
 
 def _type_name(tp: Any) -> str:
