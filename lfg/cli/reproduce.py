@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="shipped models and small samples (about 3 minutes on 2 cores)",
+        help="shipped models and small samples (about 4 minutes on 2 cores)",
     )
     p.add_argument(
         "--use-shipped-model",
