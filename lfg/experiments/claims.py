@@ -208,9 +208,10 @@ def _is_extra(policy: str) -> bool:
 
 
 def _planner(cells: list[dict], edge: dict[str, list[float]]) -> dict[str, Any]:
-    """Issue 10's target: in each cell, does the best extra LFG row beat every baseline and
-    both of the paper's LFG rows (paired, p < 0.05)? The edge task counts as one cell, with
-    every other robot of it as a rival."""
+    """Issue 10's target: in each cell, does the best extra LFG row beat every other row (the
+    paper's LFG rows and baselines, and our scripted rows; paired, p < 0.05), and does it
+    beat the paper's baselines? The edge task counts as one cell, every other robot of it
+    a rival."""
     per_cell = []
     for c in sorted(cells, key=lambda c: (c["kind"], c["n"], c["m"])):
         raw = c["raw"]
