@@ -110,27 +110,14 @@ def _adversarial(cells: list[dict]) -> dict[str, Any]:
     per_cell = []
     for c in cells:
         raw = c["raw"]
-        best = None
+        rows = []
         for lfg in LFG_ROWS:
             tests = {
                 b: paired_difference(np.array(raw[lfg]["game_time"]), np.array(raw[b]["game_time"]))
                 for b in ADVERSARIAL_BASELINES
             }
-            wins = all(t["mean"] > 0 and t["significant"] for t in tests.values())
-            worst = min(tests.values(), key=lambda t: t["mean"])
-            row = {
-                "policy": lfg,
-                "beats_all": wins,
-                "worst_margin": worst["mean"],
-                "worst_p": max(t["p_ttest"] for t in tests.values()),
-                "tests": {b: {"mean": t["mean"], "p": t["p_ttest"]} for b, t in tests.items()},
-            }
-            if best is None or (row["beats_all"], row["worst_margin"]) > (
-                best["beats_all"],
-                best["worst_margin"],
-            ):
-                best = row
-        per_cell.append({"cell": f"{c['n']}:{c['m']}", **best})
+            rows.append(_rival_row(lfg, tests, "p_ttest"))
+        per_cell.append({"cell": f"{c['n']}:{c['m']}", **_best_row(rows)})
     holds = sum(r["beats_all"] for r in per_cell)
     return {"holds": holds == len(per_cell), "cells_holding": holds, "cells": per_cell}
 
@@ -220,21 +207,21 @@ def _planner(cells: list[dict], edge: dict[str, list[float]]) -> dict[str, Any]:
             if c["kind"] == "adversarial"
             else ("success", paired_rate_difference, "p_mcnemar")
         )
-        best = None
-        for pol in (p for p in raw if _is_extra(p)):
-            tests = {
-                b: diff(np.array(raw[pol][metric]), np.array(raw[b][metric]))
-                for b in raw
-                if not _is_extra(b)
-            }
-            row = _rival_row(pol, tests, p_key)
-            if best is None or (row["beats_all"], row["worst_margin"]) > (
-                best["beats_all"],
-                best["worst_margin"],
-            ):
-                best = row
-        if best is not None:
-            per_cell.append({"cell": f"{c['kind']}:{c['n']}:{c['m']}", **best})
+        rows = [
+            _rival_row(
+                pol,
+                {
+                    b: diff(np.array(raw[pol][metric]), np.array(raw[b][metric]))
+                    for b in raw
+                    if not _is_extra(b)
+                },
+                p_key,
+            )
+            for pol in raw
+            if _is_extra(pol)
+        ]
+        if rows:
+            per_cell.append({"cell": f"{c['kind']}:{c['n']}:{c['m']}", **_best_row(rows)})
     extra_edge = [k for k in edge if k not in ("LFG", "random") and k.startswith("LFG")]
     for pol in extra_edge:
         tests = {
@@ -251,6 +238,11 @@ def _planner(cells: list[dict], edge: dict[str, list[float]]) -> dict[str, Any]:
         "cells_beating_baselines": sum(r["beats_baselines"] for r in per_cell),
         "cells": per_cell,
     }
+
+
+def _best_row(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Of `_rival_row`s, the first that beats all its rivals, else the best worst margin."""
+    return max(rows, key=lambda r: (r["beats_all"], r["worst_margin"]))
 
 
 def _rival_row(pol: str, tests: dict[str, dict], p_key: str) -> dict[str, Any]:

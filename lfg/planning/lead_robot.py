@@ -19,7 +19,7 @@ import jax.numpy as jnp
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
-from lfg.planning.motion import batch_first_positions, pick_rows
+from lfg.planning.motion import batch_first_positions, closest_human, pick_rows
 from lfg.planning.plan_lead import LeadMacro
 from lfg.planning.task import TaskSpec
 
@@ -56,11 +56,9 @@ class LeadRobot:
     def act(self, key, rs: LeadMemory, state: GameState, config: GameConfig):
         pos = batch_first_positions(state)  # (G, A, 2)
         vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * jnp.moveaxis(state.agent_vel, -1, 0)
-        robot = pos[:, config.robot_index]
-        gap = jnp.linalg.norm(pos[:, : config.n_humans] - robot[:, None], axis=-1)  # (G, H)
-        target = jnp.where(rs.given >= 0, rs.given, jnp.argmin(gap, 1)).astype(jnp.int32)
+        target = jnp.where(rs.given >= 0, rs.given, closest_human(pos, config))
         action = self.macro.action(
-            robot,
+            pos[:, config.robot_index],
             pick_rows(pos, target),
             pick_rows(vel, target),
             jnp.moveaxis(state.goal_pos, -1, 0),

@@ -28,7 +28,7 @@ from lfg.game.config import GameConfig
 from lfg.game.core import N_ACTIONS
 from lfg.game.state import GameState
 from lfg.graph import OnlineGraph
-from lfg.planning.motion import batch_first_positions, move_toward, pick_rows
+from lfg.planning.motion import batch_first_positions, closest_human, move_toward, pick_rows
 from lfg.planning.objectives import FollowRobot, LeadToGoal
 from lfg.planning.task import TaskSpec
 
@@ -290,13 +290,6 @@ class LFGPolicy(eqx.Module):
 
         rs = jax.lax.cond(t % self.every == 0, plan, lambda s: s, rs)
         return rs.action, rs
-
-
-def closest_human(pos: jax.Array, config: GameConfig) -> jax.Array:
-    """(G,) int32 the human nearest the robot; pos (G, A, 2)."""
-    h, r = config.n_humans, config.robot_index
-    d = jnp.linalg.norm(pos[:, :h] - pos[:, r : r + 1], axis=-1)
-    return jnp.argmin(d, axis=-1).astype(jnp.int32)
 
 
 def choose_target(

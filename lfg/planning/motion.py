@@ -56,3 +56,10 @@ def pick_rows(x: jax.Array, index: jax.Array) -> jax.Array:
 def batch_first_positions(state: GameState) -> jax.Array:
     """(G, A, 2) agent positions of a batch-last state with one batch axis."""
     return jnp.moveaxis(state.agent_pos, -1, 0)
+
+
+def closest_human(pos: jax.Array, config: GameConfig) -> jax.Array:
+    """(G,) int32 the human nearest the robot; pos (G, A, 2)."""
+    h, r = config.n_humans, config.robot_index
+    d = jnp.linalg.norm(pos[:, :h] - pos[:, r : r + 1], axis=-1)
+    return jnp.argmin(d, axis=-1).astype(jnp.int32)
