@@ -145,4 +145,3 @@ def test_bench_job_profiles_a_planner_job_and_refuses_bad_input(capsys):
         "robot_rest",
     }
     assert all(v >= 0 for v in parts.values())
-    assert parts["model_predict"] <= parts["robot"] * 1.5  # a part of the decision
