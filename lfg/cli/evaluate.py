@@ -1,4 +1,5 @@
-"""`lfg evaluate graph|real`: leader-follower graph accuracy (Table I) and real scenes."""
+"""`lfg evaluate graph|real|ceiling`: leader-follower graph accuracy (Table I), real scenes,
+and how far any robot can move a task's outcome."""
 
 from __future__ import annotations
 
@@ -37,6 +38,31 @@ def add_parser(sub) -> None:
     r.add_argument("--stride", type=int, default=5)
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=run_real)
+    c = which.add_parser(
+        "ceiling",
+        help="hindsight best and worst over a library of robots on the same games",
+        description="Plays a library of robots (the model-free policies of the task, "
+        "lead-macro variants, random-waypoint wanderers) on the same games of each cell and "
+        "reports each robot's mean beside the per-game hindsight best and worst.",
+    )
+    c.add_argument("--cells", nargs="+", default=["adversarial:4:2", "cooperative:4:3"])
+    c.add_argument("--games", type=int, default=90, help="games a cell (default 90)")
+    c.add_argument("--seed", type=int, default=0, help="base seed (0: the reproduction's)")
+    c.add_argument("--wanderers", type=int, default=20, help="random-waypoint robots")
+    c.add_argument(
+        "--no-lead-variants",
+        action="store_true",
+        help="leave out lead_from_ahead at other lead-macro settings",
+    )
+    c.add_argument(
+        "--rows", default="", help="more policies by name, comma-separated (LFG rows use --model)"
+    )
+    c.add_argument("--model", default=None, help="model file, or shipped 2p / 3p (default 3p)")
+    c.add_argument("--humans", default="default", help="human-model preset or FILE.json")
+    c.add_argument("--out", default=None, help="write the results as JSON here")
+    c.add_argument("--plot", default=None, help="write a PNG of the results here")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=run_ceiling)
 
 
 # The baselines of `lfg.graph.baselines.baseline_scorers` run beside the model.
@@ -121,4 +147,49 @@ def run_real(args: argparse.Namespace) -> int:
         r = res[key]
         base = ", ".join(f"{k} {_num(v)}" for k, v in r["baselines"].items())
         print(f"{key}: model {_num(r['model'])}, chance {_num(r['chance'])}; {base}")
+    return 0
+
+
+def run_ceiling(args: argparse.Namespace) -> int:
+    from lfg.errors import LfgError
+    from lfg.experiments.ceiling import (
+        format_ceiling,
+        influence_ceiling,
+        plot_ceiling,
+        robot_library,
+    )
+    from lfg.experiments.reproduce import parse_cells
+    from lfg.experiments.tasks import CellSpec
+    from lfg.humans.presets import load_humans
+
+    if args.games < 1:
+        raise LfgError("games", f"must be an integer >= 1, got {args.games}")
+    cells = parse_cells(tuple(args.cells))
+    preset = load_humans(args.humans)
+    rows = tuple(r for r in args.rows.split(",") if r)
+    model = None
+    if rows:
+        from lfg.model.checkpoint import load_model
+        from lfg.models import resolve_model_path
+        from lfg.planning.registry import policy_spec
+
+        for r in rows:
+            policy_spec(r)  # an unknown name fails before any game is played
+        model = load_model(resolve_model_path(args.model))
+    results = []
+    for kind, n, m in cells:
+        lib = robot_library(kind, args.wanderers, not args.no_lead_variants, rows=rows, model=model)
+        cell = CellSpec(kind, n, m, args.games, args.seed + 100 * n + m)
+        results.append(influence_ceiling(cell, lib, humans=preset, progress=not args.json))
+    if args.out:
+        from lfg.fileio import atomic_write
+
+        text = json.dumps(results, indent=1)
+        atomic_write(args.out, lambda p: p.write_text(text))
+    if args.plot:
+        plot_ceiling(results, args.plot)
+    if args.json:
+        print(json.dumps(results))
+    else:
+        print("\n\n".join(format_ceiling(r) for r in results))
     return 0

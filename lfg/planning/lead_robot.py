@@ -1,11 +1,11 @@
 """`lead_from_ahead`: a scripted leader (ours), a baseline without a model.
 
 It plays the planner's closed-loop lead macro (`plan_lead.LeadMacro`) at every step: it
-gets ahead of a human and walks on, turning the human away from its nearest goal. The
-human is the task's (edge task) or, where the task names none (adversarial), the human
-nearest the robot, chosen again every step. It reads only positions and their smoothed
-history. It shows what leading alone achieves, and so how much of what the model-based
-planners achieve is theirs.
+gets ahead of a human and walks on, turning the human away from its nearest goal (in the
+cooperative task: towards g*). The human is the task's (edge task) or, where the task names
+none (adversarial, cooperative), the human nearest the robot, chosen again every step. It
+reads only positions and their smoothed history. It shows what leading alone achieves,
+and so how much of what the model-based planners achieve is theirs.
 """
 
 from __future__ import annotations
@@ -25,17 +25,19 @@ from lfg.planning.task import TaskSpec
 
 
 class LeadMemory(eqx.Module):
-    """given: (G,) int32 the task's human (-1: none, lead the nearest); vel: (G, A, 2) the
+    """given: (G,) int32 the task's human (-1: none, lead the nearest); goal: (G,) int32
+    the goal to lead to (g*; -1: none, lead off the nearest goal); vel: (G, A, 2) the
     agents' smoothed velocities."""
 
     given: jax.Array
+    goal: jax.Array
     vel: jax.Array
 
 
 @dataclass(frozen=True)
 class LeadRobot:
     """Always the lead macro, on `task.target_human`, or on the human nearest the robot
-    where the task names none.
+    where the task names none; towards `task.optimal_goal` where the task names one.
 
     Attributes:
         macro: the lead macro's settings.
@@ -51,18 +53,27 @@ class LeadRobot:
             raise LfgError("state", "lead_from_ahead takes a batch-last state with one batch axis")
         g, a = state.t.shape[0], state.agent_pos.shape[0]
         given = jnp.broadcast_to(task.target_human, (g,)).astype(jnp.int32)
-        return LeadMemory(given, jnp.zeros((g, a, 2), jnp.float32))
+        goal = jnp.broadcast_to(task.optimal_goal, (g,)).astype(jnp.int32)
+        return LeadMemory(given, goal, jnp.zeros((g, a, 2), jnp.float32))
 
     def act(self, key, rs: LeadMemory, state: GameState, config: GameConfig):
         pos = batch_first_positions(state)  # (G, A, 2)
         vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * jnp.moveaxis(state.agent_vel, -1, 0)
         target = jnp.where(rs.given >= 0, rs.given, closest_human(pos, config))
-        action = self.macro.action(
-            pos[:, config.robot_index],
-            pick_rows(pos, target),
-            pick_rows(vel, target),
-            jnp.moveaxis(state.goal_pos, -1, 0),
-            jnp.moveaxis(state.goal_alive, -1, 0),
-            state.t,
+        goals = jnp.moveaxis(state.goal_pos, -1, 0)
+        alive = jnp.moveaxis(state.goal_alive, -1, 0)
+        target_pos = pick_rows(pos, target)
+        lead = self.macro.action(
+            pos[:, config.robot_index], target_pos, pick_rows(vel, target), goals, alive, state.t
         )
-        return action, LeadMemory(rs.given, vel)
+        guide = self.macro.action(
+            pos[:, config.robot_index],
+            target_pos,
+            pick_rows(vel, target),
+            goals,
+            alive,
+            state.t,
+            toward=pick_rows(goals, jnp.maximum(rs.goal, 0)),
+        )
+        action = jnp.where(rs.goal >= 0, guide, lead)
+        return action, LeadMemory(rs.given, rs.goal, vel)

@@ -5,7 +5,8 @@ turns. This macro decides each step from what the robot observes: it heads for t
 `distance` units ahead of the target along the target's heading and, once there, walks
 (one move every `period` steps, about a human's speed) along that heading turned by `turn`
 radians away from the live goal nearest the target, so a human who follows it is drawn off
-its goal. The planner scores it like any other sequence, on the predicted responses
+its goal (or, given a goal to lead to, turned towards it by at most `turn`: the cooperative
+task's g*). The planner scores it like any other sequence, on the predicted responses
 (`plan_predict`), and executes it with the same rule on the real game (`plan_policy`).
 Shapes: G games, M goals.
 """
@@ -50,20 +51,29 @@ class LeadMacro:
         goal_pos: jax.Array,
         alive: jax.Array,
         t: jax.Array,
+        toward: jax.Array | None = None,
     ) -> jax.Array:
         """(G,) int32 the robot's action.
 
         robot, target, heading: (G, 2) the robot's and the target's positions and the
         target's smoothed velocity; goal_pos (G, M, 2); alive (G, M) bool; t: the game step
-        (scalar or (G,)).
+        (scalar or (G,)); toward: (G, 2) a point to lead the target to (None: lead it off
+        its nearest live goal).
         """
         u = heading / jnp.maximum(jnp.linalg.norm(heading, axis=-1, keepdims=True), _TINY)
-        to_goal = goal_pos - target[:, None]  # (G, M, 2)
-        dist = jnp.where(alive, jnp.linalg.norm(to_goal, axis=-1), jnp.inf)
-        near = jnp.take_along_axis(to_goal, jnp.argmin(dist, 1)[:, None, None], axis=1)[:, 0]
-        # Turn away from the goal: against the sign of heading x (direction to the goal).
-        cross = u[:, 0] * near[:, 1] - u[:, 1] * near[:, 0]
-        s = jnp.where(cross > 0, -self.turn, self.turn)
+        if toward is None:
+            to_goal = goal_pos - target[:, None]  # (G, M, 2)
+            dist = jnp.where(alive, jnp.linalg.norm(to_goal, axis=-1), jnp.inf)
+            near = jnp.take_along_axis(to_goal, jnp.argmin(dist, 1)[:, None, None], axis=1)
+            near = near[:, 0]
+            # Turn away from the goal: against the sign of heading x (direction to the goal).
+            cross = u[:, 0] * near[:, 1] - u[:, 1] * near[:, 0]
+            s = jnp.where(cross > 0, -self.turn, self.turn)
+        else:
+            # Turn towards the point, by its angle from the heading but at most `turn`.
+            to = toward - target
+            angle = jnp.arctan2(u[:, 0] * to[:, 1] - u[:, 1] * to[:, 0], (u * to).sum(-1))
+            s = jnp.clip(angle, -self.turn, self.turn)
         c, n = jnp.cos(s), jnp.sin(s)
         walk = jnp.stack([u[:, 0] * c - u[:, 1] * n, u[:, 0] * n + u[:, 1] * c], axis=-1)
         aim = target + self.distance * u

@@ -11,6 +11,7 @@ from lfg.planning.baselines import ToFarthestGoal, ToGoalFarthestPlayer, ToOnePl
 from lfg.planning.lead_robot import LeadRobot
 from lfg.planning.policy import RandomRobot, StayRobot
 from lfg.planning.task import TASK_KINDS
+from lfg.planning.wander import WanderRobot
 
 
 @dataclass(frozen=True)
@@ -108,14 +109,17 @@ for _spec in (
     PolicySpec(
         "lead_from_ahead",
         _simple(LeadRobot),
-        tasks=("edge", "adversarial"),
+        tasks=("edge", "adversarial", "cooperative"),
         summary="no model: walks close ahead of a human (the task's, else the nearest), "
-        "turning it off its goal",
+        "turning it off its goal (cooperative: towards g*)",
     ),
     PolicySpec(
         "random", _simple(RandomRobot), summary="a random action each step", switchable=True
     ),
     PolicySpec("stay", _simple(StayRobot), summary="never moves", switchable=True),
+    PolicySpec(
+        "wander", _simple(WanderRobot), summary="walks to a new random waypoint every 40 steps"
+    ),
     PolicySpec(
         "to_one_pursuer",
         _simple(ToOnePlayer),

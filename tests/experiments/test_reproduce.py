@@ -72,7 +72,7 @@ def test_short_reproduction_writes_every_section(tmp_path):
     # Our rows are played on the same games beside the paper's, each in its own tasks.
     for c in cells.values():
         assert "LFG_plan_closest" in c["summary"]
-        assert ("lead_from_ahead" in c["summary"]) == (c["kind"] == "adversarial")
+        assert "lead_from_ahead" in c["summary"]
         assert "LFG_plan_closest - LFG_closest_pursuer" in c["paired"]
     assert set(res["fig7"]) >= {"LFG", "random", "LFG_plan_edge", "lead_from_ahead"}
     assert "LFG_plan_closest (ours, not the paper's)" in md and "LFG_plan_edge - LFG " in md
@@ -241,7 +241,7 @@ def test_bad_extra_rows_are_refused_by_name(tmp_path, rows, message):
 def test_extra_rows_go_to_the_tasks_they_are_registered_for(tmp_path):
     cfg = ReproduceConfig(out=tmp_path)
     assert cfg.rows_for("adversarial") == ("LFG_plan_closest", "lead_from_ahead")
-    assert cfg.rows_for("cooperative") == ("LFG_plan_closest",)
+    assert cfg.rows_for("cooperative") == ("LFG_plan_closest", "lead_from_ahead")
     assert cfg.rows_for("edge") == ("LFG_plan_edge", "lead_from_ahead")
     assert ReproduceConfig(out=tmp_path, extra_rows=()).rows_for("edge") == ()
 

@@ -138,6 +138,30 @@ def test_quorum_distance_matches_a_numpy_reference():
     np.testing.assert_allclose(got, want, rtol=1e-5)
 
 
+def test_lead_macro_given_a_point_turns_towards_it_by_at_most_its_turn():
+    def walk(toward, turn):
+        # At the aim point (112, 100) ahead of a target at (100, 100) walking right, at a
+        # walking step: the action is the walk's axis.
+        out = LeadMacro(turn=turn).action(
+            jnp.array([[112.0, 100.0]]),
+            jnp.array([[100.0, 100.0]]),
+            jnp.array([[1.0, 0.0]]),
+            jnp.array([[[100.0, 400.0]]]),  # the nearest goal, above, is ignored
+            jnp.array([[True]]),
+            jnp.asarray(10),
+            toward=jnp.asarray([toward], jnp.float32),
+        )
+        return int(out[0])
+
+    # A point below and far right: turned down by its angle, 0.3 rad, so still right.
+    assert walk([1100.0, -209.4], 1.0) == RIGHT
+    # Straight below (angle -pi/2): at most `turn`. 0.5 rad keeps right; 1.0 rad goes down.
+    assert walk([100.0, 0.0], 0.5) == RIGHT
+    assert walk([100.0, 0.0], 1.0) == DOWN
+    # Straight above with a wide turn: up (the nearest goal, also above, would turn it down).
+    assert walk([100.0, 300.0], 1.2) == UP
+
+
 def _edge_games(policy, n=4, steps=300):
     preset = load_humans(None)
     config = preset.game(edge_config(2, steps))
@@ -172,6 +196,24 @@ def test_lead_from_ahead_leads_the_nearest_human_in_the_adversarial_task():
     # The simulator's ground truth: how often some human follows the robot.
     share = lambda tr: float((np.asarray(tr.leader) == config.robot_index).any(1).mean())  # noqa: E731
     assert share(led) > 0.2 and share(rand) < 0.05, (share(led), share(rand))
+
+
+def test_lead_from_ahead_guides_towards_g_star_in_the_cooperative_task():
+    from lfg.experiments.tasks import CellSpec, initial_conditions
+
+    assert "lead_from_ahead" in policy_names("cooperative")
+    cell = CellSpec("cooperative", 4, 3, 4, 12, 60)
+    state, task, key = initial_conditions(cell)
+    preset = load_humans(None)
+    config = preset.game(cell.config())
+    pol = make_policy("lead_from_ahead", "cooperative")
+    rs = pol.init(key, state, config, task)
+    assert (np.asarray(rs.goal) == np.asarray(task.optimal_goal)).all()
+    # Not a cooperative task: no goal to lead to, so it leads off the nearest goal.
+    edge = TaskSpec("edge", jnp.full((4,), -1, jnp.int32), jnp.zeros((4,), jnp.int32))
+    assert (np.asarray(pol.init(key, state, config, edge).goal) == -1).all()
+    led = play(key, state, config, preset.humans, pol, task=task)
+    assert led.final.t.shape == (4,)
 
 
 def test_plan_eval_names_a_bad_preset_or_cell_and_exits_2(capsys):

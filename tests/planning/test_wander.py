@@ -1,0 +1,70 @@
+"""The random-waypoint robot (`wander`)."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import numpy as np
+import pytest
+
+from lfg.errors import LfgError
+from lfg.experiments.tasks import CellSpec, initial_conditions
+from lfg.game.rollout import play
+from lfg.humans.presets import load_humans
+from lfg.planning.registry import make_policy, policy_names
+from lfg.planning.wander import WanderRobot
+
+
+def _games(policy, steps=90):
+    cell = CellSpec("adversarial", 3, 2, 3, 5, steps)
+    state, task, key = initial_conditions(cell)
+    preset = load_humans(None)
+    config = preset.game(cell.config())
+    return play(key, state, config, preset.humans, policy, task=task), config
+
+
+def test_it_heads_for_its_waypoint_and_draws_a_new_one_on_schedule():
+    cell = CellSpec("adversarial", 3, 2, 3, 5, 90)
+    state, task, key = initial_conditions(cell)
+    config = load_humans(None).game(cell.config())
+    pol = WanderRobot(seed=3, every=40)
+    rs = pol.init(key, state, config, task)
+    assert rs.aim.shape == (2, 3)
+    assert (np.asarray(rs.aim) >= 0).all() and (np.asarray(rs.aim) <= config.canvas).all()
+    tr, _ = _games(pol)
+    robot = np.asarray(tr.agent_pos)[:, config.robot_index]  # (T, 2, G)
+    # Until the first new waypoint it closes in on the first one every step it moves.
+    gap = np.abs(robot[:40] - np.asarray(rs.aim)[None]).max(axis=1)
+    assert (np.diff(gap, axis=0) <= 1e-4).all()
+    # The same seed plays the same games; another seed other ones.
+    again, _ = _games(WanderRobot(seed=3, every=40))
+    other, _ = _games(WanderRobot(seed=4, every=40))
+    assert np.array_equal(np.asarray(tr.agent_pos), np.asarray(again.agent_pos))
+    assert not np.array_equal(np.asarray(tr.agent_pos), np.asarray(other.agent_pos))
+
+
+def test_it_is_registered_for_every_task_and_refuses_bad_settings():
+    for kind in ("adversarial", "cooperative", "edge"):
+        assert "wander" in policy_names(kind)
+    assert make_policy("wander", "adversarial", every=10) == WanderRobot(every=10)
+    for bad in ({"every": 0}, {"every": 2.5}, {"seed": "x"}):
+        with pytest.raises(LfgError) as e:
+            WanderRobot(**bad)
+        assert e.value.field == next(iter(bad))
+
+
+def test_act_compiles_once_for_a_batch():
+    cell = CellSpec("cooperative", 3, 2, 4, 9, 50)
+    state, task, key = initial_conditions(cell)
+    config = load_humans(None).game(cell.config())
+    pol = WanderRobot(seed=1, every=5)
+    rs = pol.init(key, state, config, task)
+
+    @eqx.debug.assert_max_traces(max_traces=1)
+    def act(rs, state):
+        return pol.act(key, rs, state, config)
+
+    jitted = jax.jit(act)
+    for _ in range(3):
+        a, rs = jitted(rs, state)
+    assert a.shape == (4,) and a.dtype == np.int32
