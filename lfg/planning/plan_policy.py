@@ -67,6 +67,15 @@ def _lead_macro(v: Any) -> LeadMacro | None:
     raise LfgError("leading", f"must be a LeadMacro, true, a dict of its fields or null, got {v!r}")
 
 
+def lead_to(task: TaskSpec, goal_pos: jax.Array) -> jax.Array | None:
+    """(G, 2) where the lead macro leads its human: g* in the cooperative task; None (off
+    its nearest goal) in the others. goal_pos (G, M, 2)."""
+    if task.kind != "cooperative":
+        return None
+    g = jnp.broadcast_to(jnp.maximum(task.optimal_goal, 0), goal_pos.shape[:1])
+    return pick_rows(goal_pos, g.astype(jnp.int32))
+
+
 class PlanState(eqx.Module):
     """graph: the real games' `OnlineGraph`; vel: (G, A, 2) smoothed velocities; plan:
     (G, k) int32 the best sequence of the last planning step; since: () int32 steps since
@@ -323,6 +332,7 @@ class PlanPolicy(eqx.Module):
             self.leading,
             target,
             t,
+            lead_to(rs.task, goal_pos),
         )  # fmt: skip  (k, S, G, A, 2)
         # Predicted step i (0-based, raw step t + 1 + i) is observed when the stream's
         # counter t_s + i is a multiple of ds (`streaming.step`).
@@ -406,6 +416,7 @@ class PlanPolicy(eqx.Module):
                 goal_pos,
                 alive,
                 t,
+                lead_to(rs.task, goal_pos),
             )
             planned = jnp.where(planned == LEAD, led, planned)
         if self.fallback == "lead":

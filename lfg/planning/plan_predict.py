@@ -146,6 +146,7 @@ def predict_responses(
     leading: LeadMacro | None = None,
     target: jax.Array | None = None,
     t: jax.Array | int = 0,
+    toward: jax.Array | None = None,
 ) -> jax.Array:
     """Predicted positions of every agent for each robot action sequence.
 
@@ -153,7 +154,8 @@ def predict_responses(
     the inferred leader columns and ultimate goals (`OnlineGraph.leader`, `.goal`);
     goal_pos: (G, M, 2); alive: (G, M) bool; actions: (S, k) int32 robot action sequences
     (the same for every game); a `LEAD` step is decided per game by `leading` from the
-    predicted positions of the human `target` (G,) int32, at game step t + i.
+    predicted positions of the human `target` (G,) int32, at game step t + i, leading it
+    towards `toward` (G, 2) if given (`LeadMacro.action`).
     Returns (k, S, G, A, 2) positions at steps t + 1 .. t + k, clipped to the canvas. All
     sequences run at once (vmap), the k steps in a scan.
     """
@@ -178,6 +180,7 @@ def predict_responses(
             goal_pos,
             alive,
             t + i,
+            toward,
         )
         return jnp.where(act == LEAD, led, act)
 

@@ -223,3 +223,21 @@ def test_plan_eval_names_a_bad_preset_or_cell_and_exits_2(capsys):
     assert "humans" in capsys.readouterr().out
     assert main(["--cells", "adversarial:4", "--edge-tasks", "0"]) == 2
     assert "cells" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("kind", ["adversarial", "cooperative"])
+def test_a_planner_that_always_falls_back_to_the_macro_plays_lead_from_ahead(kind):
+    # With the objective always "flat" the planner plays its fallback, the lead macro, on
+    # the nearest human: lead_from_ahead's robot. Cooperative: both lead towards g*.
+    from lfg.experiments.tasks import CellSpec, initial_conditions
+
+    cell = CellSpec(kind, 4, 3, 3, 17, 40)
+    state, task, key = initial_conditions(cell)
+    preset = load_humans(None)
+    config = preset.game(cell.config())
+    settings = {"leading": True, "fallback": "lead", "flat": 1e9}
+    plan = make_policy("LFG_plan_closest", kind, tiny_params(), **settings)
+    lead = make_policy("lead_from_ahead", kind)
+    a = play(key, state, config, preset.humans, plan, task=task)
+    b = play(key, state, config, preset.humans, lead, task=task)
+    np.testing.assert_array_equal(np.asarray(a.action), np.asarray(b.action))
