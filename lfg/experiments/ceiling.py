@@ -21,6 +21,7 @@ from __future__ import annotations
 import itertools
 from typing import Any
 
+import jax
 import numpy as np
 
 from lfg.errors import LfgError
@@ -86,6 +87,10 @@ def influence_ceiling(
     names = tqdm(library, desc=f"{cell.kind}:{cell.n_players}:{cell.n_goals}", disable=not progress)
     for name in names:  # one at a time for the bar; every robot plays the cell's same games
         out.update(run_cell(cell, {name: library[name]}, humans=humans))
+        # Each robot compiles its own games, and XLA:CPU maps memory for every compiled
+        # program: a few hundred of them in one process exhaust the kernel's map count
+        # (vm.max_map_count, 65530 here) and compiling fails. No robot reuses another's.
+        jax.clear_caches()
     coop = cell.kind == "cooperative"
     metric = "success" if coop else "game_time"
     x = {k: np.asarray(getattr(v, metric), np.float64) for k, v in out.items()}

@@ -20,17 +20,17 @@ from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 from lfg.planning.motion import batch_first_positions, closest_human, pick_rows
-from lfg.planning.plan_lead import LeadMacro
+from lfg.planning.plan_lead import LeadMacro, lead_point
 from lfg.planning.task import TaskSpec
 
 
 class LeadMemory(eqx.Module):
-    """given: (G,) int32 the task's human (-1: none, lead the nearest); goal: (G,) int32
-    the goal to lead to (g*; -1: none, lead off the nearest goal); vel: (G, A, 2) the
-    agents' smoothed velocities."""
+    """given: (G,) int32 the task's human (-1: none, lead the nearest); task: the task
+    (`plan_lead.lead_point`: where to lead); vel: (G, A, 2) the agents' smoothed
+    velocities."""
 
     given: jax.Array
-    goal: jax.Array
+    task: TaskSpec
     vel: jax.Array
 
 
@@ -53,8 +53,7 @@ class LeadRobot:
             raise LfgError("state", "lead_from_ahead takes a batch-last state with one batch axis")
         g, a = state.t.shape[0], state.agent_pos.shape[0]
         given = jnp.broadcast_to(task.target_human, (g,)).astype(jnp.int32)
-        goal = jnp.broadcast_to(task.optimal_goal, (g,)).astype(jnp.int32)
-        return LeadMemory(given, goal, jnp.zeros((g, a, 2), jnp.float32))
+        return LeadMemory(given, task, jnp.zeros((g, a, 2), jnp.float32))
 
     def act(self, key, rs: LeadMemory, state: GameState, config: GameConfig):
         pos = batch_first_positions(state)  # (G, A, 2)
@@ -62,18 +61,13 @@ class LeadRobot:
         target = jnp.where(rs.given >= 0, rs.given, closest_human(pos, config))
         goals = jnp.moveaxis(state.goal_pos, -1, 0)
         alive = jnp.moveaxis(state.goal_alive, -1, 0)
-        target_pos = pick_rows(pos, target)
-        lead = self.macro.action(
-            pos[:, config.robot_index], target_pos, pick_rows(vel, target), goals, alive, state.t
-        )
-        guide = self.macro.action(
+        action = self.macro.action(
             pos[:, config.robot_index],
-            target_pos,
+            pick_rows(pos, target),
             pick_rows(vel, target),
             goals,
             alive,
             state.t,
-            toward=pick_rows(goals, jnp.maximum(rs.goal, 0)),
+            lead_point(rs.task, goals),
         )
-        action = jnp.where(rs.goal >= 0, guide, lead)
-        return action, LeadMemory(rs.given, rs.goal, vel)
+        return action, LeadMemory(rs.given, rs.task, vel)

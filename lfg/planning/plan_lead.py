@@ -19,7 +19,8 @@ import jax
 import jax.numpy as jnp
 
 from lfg.game.actions import STAY
-from lfg.planning.motion import axis_action
+from lfg.planning.motion import axis_action, pick_rows
+from lfg.planning.task import TaskSpec
 
 # The macro's code in an action sequence; real actions are 0..4.
 LEAD = 5
@@ -84,3 +85,12 @@ class LeadMacro:
         # Dash to the aim point every step; walk once every `period` steps.
         moves = far | (jnp.asarray(t) % self.period == 0)
         return jnp.where(moves, a, STAY).astype(jnp.int32)
+
+
+def lead_point(task: TaskSpec, goal_pos: jax.Array) -> jax.Array | None:
+    """(G, 2) where the lead macro leads its human (`LeadMacro.action`'s `toward`): g* in
+    the cooperative task; None (off its nearest goal) in the others. goal_pos (G, M, 2)."""
+    if task.kind != "cooperative":
+        return None
+    g = jnp.broadcast_to(jnp.maximum(task.optimal_goal, 0), goal_pos.shape[:1])
+    return pick_rows(goal_pos, g.astype(jnp.int32))

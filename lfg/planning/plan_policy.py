@@ -40,7 +40,7 @@ from lfg.planning.lfg_policy import (
 )
 from lfg.planning.motion import move_toward
 from lfg.planning.objectives import Distract, FollowRobot, GuideToGoal
-from lfg.planning.plan_lead import LEAD, LeadMacro
+from lfg.planning.plan_lead import LEAD, LeadMacro, lead_point
 from lfg.planning.plan_predict import ResponseModel, predict_responses
 from lfg.planning.plan_search import best_sequence, macro_sequences
 from lfg.planning.task import TaskSpec
@@ -65,15 +65,6 @@ def _lead_macro(v: Any) -> LeadMacro | None:
     if isinstance(v, LeadMacro):
         return v
     raise LfgError("leading", f"must be a LeadMacro, true, a dict of its fields or null, got {v!r}")
-
-
-def lead_to(task: TaskSpec, goal_pos: jax.Array) -> jax.Array | None:
-    """(G, 2) where the lead macro leads its human: g* in the cooperative task; None (off
-    its nearest goal) in the others. goal_pos (G, M, 2)."""
-    if task.kind != "cooperative":
-        return None
-    g = jnp.broadcast_to(jnp.maximum(task.optimal_goal, 0), goal_pos.shape[:1])
-    return pick_rows(goal_pos, g.astype(jnp.int32))
 
 
 class PlanState(eqx.Module):
@@ -332,7 +323,7 @@ class PlanPolicy(eqx.Module):
             self.leading,
             target,
             t,
-            lead_to(rs.task, goal_pos),
+            lead_point(rs.task, goal_pos),
         )  # fmt: skip  (k, S, G, A, 2)
         # Predicted step i (0-based, raw step t + 1 + i) is observed when the stream's
         # counter t_s + i is a multiple of ds (`streaming.step`).
@@ -416,7 +407,7 @@ class PlanPolicy(eqx.Module):
                 goal_pos,
                 alive,
                 t,
-                lead_to(rs.task, goal_pos),
+                lead_point(rs.task, goal_pos),
             )
             planned = jnp.where(planned == LEAD, led, planned)
         if self.fallback == "lead":

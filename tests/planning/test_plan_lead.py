@@ -15,7 +15,7 @@ from lfg.game.config import GameConfig
 from lfg.game.core import reset_batch
 from lfg.game.rollout import play
 from lfg.humans.presets import edge_humans, load_humans
-from lfg.planning.plan_lead import LEAD, LeadMacro
+from lfg.planning.plan_lead import LEAD, LeadMacro, lead_point
 from lfg.planning.plan_policy import ADVERSARIAL_PLAN, EDGE_PLAN, quorum_distance
 from lfg.planning.plan_predict import predict_responses
 from lfg.planning.plan_search import macro_actions, macro_sequences
@@ -207,13 +207,17 @@ def test_lead_from_ahead_guides_towards_g_star_in_the_cooperative_task():
     preset = load_humans(None)
     config = preset.game(cell.config())
     pol = make_policy("lead_from_ahead", "cooperative")
-    rs = pol.init(key, state, config, task)
-    assert (np.asarray(rs.goal) == np.asarray(task.optimal_goal)).all()
+    goal_pos = jnp.moveaxis(state.goal_pos, -1, 0)
+    want = goal_pos[jnp.arange(4), task.optimal_goal]
+    np.testing.assert_array_equal(np.asarray(lead_point(task, goal_pos)), np.asarray(want))
     # Not a cooperative task: no goal to lead to, so it leads off the nearest goal.
     edge = TaskSpec("edge", jnp.full((4,), -1, jnp.int32), jnp.zeros((4,), jnp.int32))
-    assert (np.asarray(pol.init(key, state, config, edge).goal) == -1).all()
-    led = play(key, state, config, preset.humans, pol, task=task)
-    assert led.final.t.shape == (4,)
+    assert lead_point(edge, goal_pos) is None
+    # The same games told another kind of task: it leads off the nearest goal instead.
+    guided = play(key, state, config, preset.humans, pol, task=task)
+    off = TaskSpec("adversarial", task.optimal_goal, task.target_human)
+    away = play(key, state, config, preset.humans, pol, task=off)
+    assert not np.array_equal(np.asarray(guided.action), np.asarray(away.action))
 
 
 def test_plan_eval_names_a_bad_preset_or_cell_and_exits_2(capsys):
