@@ -3,7 +3,7 @@
     python -m lfg.experiments.plan_eval --cells adversarial:4:2 cooperative:4:3 --games 30
 
 plays each chosen cell of Tables II-IV for the new planners, the paper's LFG rows, the
-baselines and (adversarial) the scripted `lead_from_ahead` on the same games (the
+baselines and the scripted `lead_from_ahead` on the same games (the
 reproduction's seeds: seed + 100 n + m, base seed 0), and the edge task (Fig. 7) for
 LFG_plan_edge, LFG_edge, lead_from_ahead and random, and prints a table of means with
 spread and the paired p-value of the best new planner against each other policy (paired
@@ -36,7 +36,7 @@ BASELINES = {
     "cooperative": ("stay", "random", "to_target_goal", "to_goal_farthest_player"),
 }
 # Our scripted rows, rivals of the new planners but not among the paper's baselines.
-SCRIPTED = {"adversarial": ("lead_from_ahead",), "cooperative": ()}
+SCRIPTED = {"adversarial": ("lead_from_ahead",), "cooperative": ("lead_from_ahead",)}
 
 
 def eval_cell(
