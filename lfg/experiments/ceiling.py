@@ -77,12 +77,12 @@ def influence_ceiling(
     outcome differs between robots) and, cooperative, the shares of games that no robot
     and that every robot wins.
     """
+    from tqdm.auto import tqdm
+
     from lfg.experiments.tasks import run_cell
 
     if len(library) < 2:
         raise LfgError("library", f"needs at least 2 robots, got {len(library)}")
-    from tqdm.auto import tqdm
-
     out = {}
     names = tqdm(library, desc=f"{cell.kind}:{cell.n_players}:{cell.n_goals}", disable=not progress)
     for name in names:  # one at a time for the bar; every robot plays the cell's same games

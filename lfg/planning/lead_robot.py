@@ -25,13 +25,16 @@ from lfg.planning.task import TaskSpec
 
 
 class LeadMemory(eqx.Module):
-    """given: (G,) int32 the task's human (-1: none, lead the nearest); task: the task
-    (`plan_lead.lead_point`: where to lead); vel: (G, A, 2) the agents' smoothed
-    velocities."""
+    """task: the task (its human, and where to lead: `plan_lead.lead_point`); vel:
+    (G, A, 2) the agents' smoothed velocities."""
 
-    given: jax.Array
     task: TaskSpec
     vel: jax.Array
+
+    @property
+    def given(self) -> jax.Array:
+        """(G,) int32 the task's human (-1: none, lead the nearest)."""
+        return jnp.broadcast_to(self.task.target_human, self.vel.shape[:1]).astype(jnp.int32)
 
 
 @dataclass(frozen=True)
@@ -52,8 +55,7 @@ class LeadRobot:
         if state.t.ndim != 1:
             raise LfgError("state", "lead_from_ahead takes a batch-last state with one batch axis")
         g, a = state.t.shape[0], state.agent_pos.shape[0]
-        given = jnp.broadcast_to(task.target_human, (g,)).astype(jnp.int32)
-        return LeadMemory(given, task, jnp.zeros((g, a, 2), jnp.float32))
+        return LeadMemory(task, jnp.zeros((g, a, 2), jnp.float32))
 
     def act(self, key, rs: LeadMemory, state: GameState, config: GameConfig):
         pos = batch_first_positions(state)  # (G, A, 2)
@@ -70,4 +72,4 @@ class LeadRobot:
             state.t,
             lead_point(rs.task, goals),
         )
-        return action, LeadMemory(rs.given, rs.task, vel)
+        return action, LeadMemory(rs.task, vel)

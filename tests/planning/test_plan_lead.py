@@ -180,14 +180,19 @@ def test_lead_from_ahead_is_followed_and_a_random_robot_is_not():
     assert share(led) > 0.3 and share(rand) < 0.05, (share(led), share(rand))
 
 
-def test_lead_from_ahead_leads_the_nearest_human_in_the_adversarial_task():
+def _cell_games(kind, n, m, games, seed, steps):
+    """A cell's start states, task, play key, default humans and their game settings."""
     from lfg.experiments.tasks import CellSpec, initial_conditions
 
-    assert "lead_from_ahead" in policy_names("adversarial")
-    cell = CellSpec("adversarial", 4, 2, 6, 11, 200)
+    cell = CellSpec(kind, n, m, games, seed, steps)
     state, task, key = initial_conditions(cell)
     preset = load_humans(None)
-    config = preset.game(cell.config())
+    return state, task, key, preset, preset.game(cell.config())
+
+
+def test_lead_from_ahead_leads_the_nearest_human_in_the_adversarial_task():
+    assert "lead_from_ahead" in policy_names("adversarial")
+    state, task, key, preset, config = _cell_games("adversarial", 4, 2, 6, 11, 200)
     pol = make_policy("lead_from_ahead", "adversarial")
     rs = pol.init(key, state, config, task)
     assert (np.asarray(rs.given) == -1).all()  # no task's human: the nearest, every step
@@ -199,13 +204,8 @@ def test_lead_from_ahead_leads_the_nearest_human_in_the_adversarial_task():
 
 
 def test_lead_from_ahead_guides_towards_g_star_in_the_cooperative_task():
-    from lfg.experiments.tasks import CellSpec, initial_conditions
-
     assert "lead_from_ahead" in policy_names("cooperative")
-    cell = CellSpec("cooperative", 4, 3, 4, 12, 60)
-    state, task, key = initial_conditions(cell)
-    preset = load_humans(None)
-    config = preset.game(cell.config())
+    state, task, key, preset, config = _cell_games("cooperative", 4, 3, 4, 12, 60)
     pol = make_policy("lead_from_ahead", "cooperative")
     goal_pos = jnp.moveaxis(state.goal_pos, -1, 0)
     want = goal_pos[jnp.arange(4), task.optimal_goal]
@@ -233,12 +233,7 @@ def test_plan_eval_names_a_bad_preset_or_cell_and_exits_2(capsys):
 def test_a_planner_that_always_falls_back_to_the_macro_plays_lead_from_ahead(kind):
     # With the objective always "flat" the planner plays its fallback, the lead macro, on
     # the nearest human: lead_from_ahead's robot. Cooperative: both lead towards g*.
-    from lfg.experiments.tasks import CellSpec, initial_conditions
-
-    cell = CellSpec(kind, 4, 3, 3, 17, 40)
-    state, task, key = initial_conditions(cell)
-    preset = load_humans(None)
-    config = preset.game(cell.config())
+    state, task, key, preset, config = _cell_games(kind, 4, 3, 3, 17, 40)
     settings = {"leading": True, "fallback": "lead", "flat": 1e9}
     plan = make_policy("LFG_plan_closest", kind, tiny_params(), **settings)
     lead = make_policy("lead_from_ahead", kind)

@@ -15,18 +15,21 @@ from lfg.planning.registry import make_policy, policy_names
 from lfg.planning.wander import WanderRobot
 
 
-def _games(policy, steps=90):
-    cell = CellSpec("adversarial", 3, 2, 3, 5, steps)
+def _start(kind="adversarial", games=3, seed=5, steps=90):
+    """A cell's start states, task, play key, default humans and their game settings."""
+    cell = CellSpec(kind, 3, 2, games, seed, steps)
     state, task, key = initial_conditions(cell)
     preset = load_humans(None)
-    config = preset.game(cell.config())
+    return state, task, key, preset, preset.game(cell.config())
+
+
+def _games(policy):
+    state, task, key, preset, config = _start()
     return play(key, state, config, preset.humans, policy, task=task), config
 
 
 def test_it_heads_for_its_waypoint_and_draws_a_new_one_on_schedule():
-    cell = CellSpec("adversarial", 3, 2, 3, 5, 90)
-    state, task, key = initial_conditions(cell)
-    config = load_humans(None).game(cell.config())
+    state, task, key, _, config = _start()
     pol = WanderRobot(seed=3, every=40)
     rs = pol.init(key, state, config, task)
     assert rs.aim.shape == (2, 3)
@@ -54,9 +57,7 @@ def test_it_is_registered_for_every_task_and_refuses_bad_settings():
 
 
 def test_act_compiles_once_for_a_batch():
-    cell = CellSpec("cooperative", 3, 2, 4, 9, 50)
-    state, task, key = initial_conditions(cell)
-    config = load_humans(None).game(cell.config())
+    state, task, key, _, config = _start("cooperative", 4, 9, 50)
     pol = WanderRobot(seed=1, every=5)
     rs = pol.init(key, state, config, task)
 
