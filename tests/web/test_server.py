@@ -14,6 +14,7 @@ from websockets.asyncio.client import connect
 from lfg.data.parquet import read_dataset, write_dataset
 from lfg.data.simulate import simulate_dataset
 from lfg.game import GameConfig
+from lfg.game.bodies import contact_distance
 from lfg.web.bot import join, play_bot
 from lfg.web.db import Database
 from lfg.web.export import export_dataset
@@ -66,15 +67,24 @@ def test_game_export_round_trip(server, tmp_path):
     assert back.leader[0, 0, rb.assigned["you"]] == rb.assigned["leader"]
     assert (back.action[0, n] == -1).all()
     # Actions: the key-derived action; each step moved the agent by that action.
+    # The two players may meet (their start is random): a move into the other's body is
+    # not made (`lfg.game.bodies`), so near the other a step is the action's or none.
     dx = {0: (0, 0), 1: (0, 1), 2: (0, -1), 3: (-1, 0), 4: (1, 0)}
+    pos = back.agent_pos[0]
+    near = (
+        np.linalg.norm(pos[:-1, 0] - pos[:-1, 1], axis=1)
+        < contact_distance(settings.team.game_config()) + 2.5
+    )
     for slot in (0, 1):
         acts = back.action[0, :n, slot]
-        step = np.diff(back.agent_pos[0, :, slot], axis=0)
+        step = np.diff(pos[:, slot], axis=0)
         expect = np.array([dx[int(a)] for a in acts], np.float32)
-        inside = (back.agent_pos[0, 1:, slot] > 0).all(1) & (back.agent_pos[0, 1:, slot] < 500).all(
-            1
-        )
-        np.testing.assert_allclose(step[inside], expect[inside], atol=1e-4)
+        inside = (pos[1:, slot] > 0).all(1) & (pos[1:, slot] < 500).all(1)
+        free = inside & ~near
+        np.testing.assert_allclose(step[free], expect[free], atol=1e-4)
+        made = np.abs(step - expect).max(1) <= 1e-4
+        stayed = np.abs(step).max(1) <= 1e-4
+        assert (made | stayed)[inside].all()
     a_slot = ra.assigned["you"]
     acts_a = back.action[0, :n, a_slot]
     assert (acts_a == 4).sum() >= 5 and (acts_a == 1).sum() >= 5  # right, then up
