@@ -13,9 +13,15 @@ import numpy as np
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
+from lfg.game.lanes import lane_period, play_lanes
 from lfg.game.rollout import Trajectory, play
 from lfg.game.task import TaskSpec, draw_games
 from lfg.humans.presets import HumanPreset, from_dict, load_humans
+
+# Games in play at once for the models that allow it (`run_cell`): measured on cooperative
+# 4:5 with LFG_closest_pursuer (100 games), 16, 32 and 50 lanes played equally fast, about
+# 45 % faster than all 100 games at once (docs/reproduction.md).
+LANES = 32
 
 
 @dataclass(frozen=True)
@@ -60,11 +66,14 @@ def run_cell(
     policies: dict[str, Any],
     humans: Any | None = None,
     keep_trajectories: bool = False,
+    lanes: int | None = LANES,
 ) -> dict[str, PolicyOutcome]:
     """Play every policy on the same games of `cell`.
 
     humans: a `HumanPreset` (its humans and body radius), a human model (e.g. `TaskHumans`)
-    or None (the `default` preset).
+    or None (the `default` preset). lanes: games in play at once where the humans and the
+    policy allow it and no trajectories are kept (`lfg.game.lanes`: the same outcomes, the
+    finished games' steps not computed); None: every game to the end of the longest.
     game_time: steps until the game ended (1000 = time limit). success: the captured goal is
     g* (cooperative only). captured: index of the first captured goal, -1 if none.
     """
@@ -77,11 +86,16 @@ def run_cell(
     state, task, k_play = initial_conditions(cell)
     out = {}
     for name, policy in policies.items():
-        tr = play(k_play, state, config, humans, policy, task=task)
-        captured = np.asarray(tr.final.first_captured)
+        if lanes and not keep_trajectories and lane_period(humans, policy) is not None:
+            tr = None
+            final = play_lanes(k_play, state, config, humans, policy, task=task, lanes=lanes)
+        else:
+            tr = play(k_play, state, config, humans, policy, task=task)
+            final = tr.final
+        captured = np.asarray(final.first_captured)
         success = captured == np.asarray(task.optimal_goal)
         out[name] = PolicyOutcome(
-            game_time=np.asarray(tr.final.t),
+            game_time=np.asarray(final.t),
             success=success & (captured >= 0),
             captured=captured,
             trajectory=tr if keep_trajectories else None,

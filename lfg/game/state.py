@@ -40,6 +40,14 @@ class GameState(eqx.Module):
     def batch_shape(self) -> tuple[int, ...]:
         return tuple(self.t.shape)
 
+    def live_step(self) -> jax.Array:
+        """() int32 the step of the batch's live games (-1 when none is live).
+
+        In `play` every live game is at the same step; in `lfg.game.lanes` they agree
+        modulo the refill period. A finished game's frozen step is left out either way.
+        """
+        return jnp.where(self.done, -1, self.t).max()
+
     def entity_pos(self) -> jax.Array:
         """(A + M, 2, *B): agents then goals (the leader-column order)."""
         return jnp.concatenate([self.agent_pos, self.goal_pos], axis=0)

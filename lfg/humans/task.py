@@ -85,6 +85,12 @@ class TaskHumans:
                 "follow_goal_share", f"must be in [0, 1], got {self.follow_goal_share!r}"
             )
 
+    @property
+    def lane_period(self) -> int | None:
+        """`lfg.game.lanes`: 1 when acting draws no random numbers (no action noise; a
+        random first target is drawn in `init`), else None."""
+        return 1 if self.noise.kind == "none" else None
+
     def init(self, key: jax.Array, state: GameState, config: GameConfig) -> TaskState:
         return TaskState(
             target=self.target_rule.initial(key, state, config),

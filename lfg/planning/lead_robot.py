@@ -50,6 +50,8 @@ class LeadRobot:
 
     macro: LeadMacro = field(default_factory=LeadMacro)
     vel_decay: float = 0.2
+    # `lfg.game.lanes`: no random draws, and its clock is each game's own step.
+    lane_period = 1
 
     def init(self, key, state: GameState, config: GameConfig, task: TaskSpec) -> LeadMemory:
         if state.t.ndim != 1:

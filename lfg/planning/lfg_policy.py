@@ -16,6 +16,7 @@ streaming state is where the action variants start.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import equinox as eqx
@@ -151,6 +152,12 @@ class LFGPolicy(eqx.Module):
     def every(self) -> int:
         return self.replan_every or int(self.params.config.downsample)
 
+    @property
+    def lane_period(self) -> int:
+        """`lfg.game.lanes`: no random draws; the model's clock and the decision clock are
+        the batch's shared counters."""
+        return math.lcm(int(self.params.config.downsample), self.every)
+
     def init(self, key, state: GameState, config: GameConfig, task: TaskSpec) -> PlannerState:
         if not config.has_robot:
             raise LfgError("config", "the LFG planner needs a robot in the game (has_robot)")
@@ -275,7 +282,7 @@ class LFGPolicy(eqx.Module):
         vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * vel_now
         graph = rs.graph.update(pos, goal_alive=alive)
         rs = PlannerState(graph, vel, rs.action, rs.target, rs.task)
-        t = state.t.max()
+        t = state.live_step()
 
         def plan(rs: PlannerState):
             target = self.choose_target(rs.graph, pos, config, rs.task)

@@ -20,6 +20,7 @@ state tiled over the sequences: one batched call over S sequences x G games.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import equinox as eqx
@@ -227,6 +228,15 @@ class PlanPolicy(eqx.Module):
             raise LfgError("replan_every", f"must be in 1..{k}, got {self.replan_every!r}")
 
     @property
+    def lane_period(self) -> int:
+        """`lfg.game.lanes`: no random draws; the model's clock, the planning clock, the
+        walks' and the lead macro's clocks are the batch's shared step."""
+        periods = [int(self.params.config.downsample), self.replan_every, self.walk_period]
+        if self.leading is not None:
+            periods.append(self.leading.period)
+        return math.lcm(*periods)
+
+    @property
     def has_lead(self) -> bool:
         """Whether the sequences include the lead macro."""
         return self.leading is not None
@@ -384,7 +394,7 @@ class PlanPolicy(eqx.Module):
         vel = (1 - self.vel_decay) * rs.vel + self.vel_decay * vel_now
         graph = rs.graph.update(pos, goal_alive=alive)
         rs = eqx.tree_at(lambda s: (s.graph, s.vel), rs, (graph, vel))
-        t = state.t.max()
+        t = state.live_step()
 
         def plan(rs: PlanState) -> PlanState:
             target = self.choose_target(rs.graph, pos, config, rs.task)

@@ -1,0 +1,184 @@
+"""Play a batch of games in a few lanes: a finished game's lane takes the next game.
+
+`play` steps every game of a batch until the last one ends, so one game that runs to the
+step limit keeps the whole batch computing: in the tables' cells the mean game lasts about
+a quarter to a third of the longest one, and the robot's model is most of a step's cost.
+`play_lanes` keeps `lanes` games in play at once and, at every `chunk`-step boundary, puts
+the next unplayed game into each lane whose game has ended. The compiled step has the
+lanes' shape whatever the number of games, and a game's steps are computed while it lasts
+(plus at most `chunk` - 1 steps), not for as long as the longest game.
+
+A game plays exactly as it would in `play` (the same final state, bit for bit, tested; but
+for `agent_vel`, the last move, which `play` zeroes in a finished game at its next step
+and so keeps only for the games that end on its last step) when the humans and the robot
+allow it, which each says by its `lane_period`:
+
+- its act draws no random numbers (it may in `init`, which runs on the whole batch first,
+  as in `play`), and reads nothing of other games;
+- its memory is per game, but for scalar counters shared by the batch that it reads only
+  modulo `lane_period` steps (the leadership model's down-sampling clock, for example).
+
+Refills happen on multiples of `chunk`, a multiple of every period, so a fresh game starts
+with the shared counters in the phase it would start with alone. A model without a
+`lane_period` (or with None) cannot play in lanes.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from lfg.errors import LfgError
+from lfg.game.config import GameConfig
+from lfg.game.rollout import _play_chunk
+from lfg.game.state import GameState
+from lfg.game.task import TaskSpec, free_task
+
+
+def lane_period(*models: Any) -> int | None:
+    """The steps lane refills must be a multiple of for all `models` (None: some model
+    cannot play in lanes). A model says so by its `lane_period` (int or None)."""
+    periods = [getattr(m, "lane_period", None) for m in models if m is not None]
+    if any(p is None for p in periods):
+        return None
+    return math.lcm(*periods) if periods else 1
+
+
+def _batch_axes(tree: Any, probe: Any) -> tuple[int | None, ...]:
+    """For each leaf of `tree` (G games), the axis whose size grows in `probe` (G + 1
+    games), or None for a leaf shared by the batch."""
+    axes = []
+    for a, b in zip(jax.tree.leaves(tree), jax.tree.leaves(probe), strict=True):
+        diff = [i for i, (x, y) in enumerate(zip(a.shape, b.shape, strict=True)) if x != y]
+        if len(diff) > 1:
+            raise LfgError("memory", f"a memory leaf of shape {a.shape} has several game axes")
+        axes.append(diff[0] if diff else None)
+    return tuple(axes)
+
+
+def _grown(tree: Any, n: int) -> Any:
+    """Shape structs of `tree` (a batch-last state or a task, G games) with n games."""
+
+    def one(x):
+        if x.ndim == 0:
+            return jax.ShapeDtypeStruct(x.shape, x.dtype)
+        return jax.ShapeDtypeStruct(x.shape[:-1] + (n,), x.dtype)
+
+    return jax.tree.map(one, tree)
+
+
+def _take(leaves, axes, idx):
+    return [
+        x if ax is None else jnp.take(x, idx, axis=ax) for x, ax in zip(leaves, axes, strict=True)
+    ]
+
+
+@eqx.filter_jit
+def _refill(lane, full, finals, axes, lane_game, replace, new_game):
+    """Write the lanes' finished games into `finals` (G games, batch last; lane l holds
+    game `lane_game[l]`) and start game `new_game[l]` in each lane l where `replace[l]`.
+
+    lane, full: (state, hstate, rstate) of the L lanes and of all G games at their start;
+    axes: the game axis of each leaf of both (None: shared, the lane's value is kept).
+    """
+    state = lane[0]
+    done = state.done
+    old = jax.tree.map(lambda f: jnp.take(f, lane_game, axis=-1), finals)
+    keep = jax.tree.map(lambda s, o: jnp.where(done, s, o), state, old)
+    finals = jax.tree.map(lambda f, k: f.at[..., lane_game].set(k), finals, keep)
+    leaves, tree = jax.tree.flatten(lane)
+    fresh = _take(jax.tree.leaves(full), axes, new_game)
+    out = []
+    for x, f, ax in zip(leaves, fresh, axes, strict=True):
+        if ax is None:
+            out.append(x)
+            continue
+        shape = [1] * x.ndim
+        shape[ax] = x.shape[ax]
+        out.append(jnp.where(replace.reshape(shape), f, x))
+    return jax.tree.unflatten(tree, out), finals
+
+
+def play_lanes(
+    key: jax.Array,
+    state: GameState,
+    config: GameConfig,
+    humans: Any,
+    robot: Any = None,
+    task: TaskSpec | None = None,
+    lanes: int = 32,
+    chunk: int = 10,
+) -> GameState:
+    """Every game of `state` (G games, one batch axis, last) played to its end in `lanes`
+    lanes; returns the final states of all G games, in order (as `play(...).final`, but
+    for `agent_vel`: see the module's docstring).
+
+    chunk: steps between refills, rounded up to a multiple of the models' `lane_period`.
+    Raises `LfgError` if a model cannot play in lanes.
+    """
+    if state.t.ndim != 1:
+        raise LfgError("state", "play_lanes takes a batch-last state with one batch axis")
+    if config.has_robot and robot is None:
+        raise LfgError("robot", "the configuration has a robot but no robot policy was given")
+    if not isinstance(lanes, int) or lanes < 1:
+        raise LfgError("lanes", f"must be an integer >= 1, got {lanes!r}")
+    if not isinstance(chunk, int) or chunk < 1:
+        raise LfgError("chunk", f"must be an integer >= 1, got {chunk!r}")
+    period = lane_period(humans, robot)
+    if period is None:
+        raise LfgError(
+            "humans/robot",
+            "a model draws random numbers while playing or reads other games (its "
+            "lane_period is None): play it with `play`",
+        )
+    chunk = -(-chunk // period) * period
+    g = int(state.t.shape[0])
+    # The same keys and start memories as `play`, for the whole batch at once.
+    kh, kr, key = jax.random.split(key, 3)
+    hstate = humans.init(kh, state, config)
+    if task is None:
+        task = free_task(state.t.shape)
+    rstate = robot.init(kr, state, config, task) if robot is not None else None
+    full = (state, hstate, rstate)
+    grown = _grown(state, g + 1)
+    probe = (
+        grown,
+        jax.eval_shape(lambda s: humans.init(kh, s, config), grown),
+        None
+        if robot is None
+        else jax.eval_shape(lambda s, t: robot.init(kr, s, config, t), grown, _grown(task, g + 1)),
+    )
+    axes = _batch_axes(full, probe)
+
+    n_lanes = min(lanes, g)
+    lane_game = np.arange(n_lanes)
+    leaves, tree = jax.tree.flatten(full)
+    lane = jax.tree.unflatten(tree, _take(leaves, axes, jnp.asarray(lane_game)))
+    finals = state
+    nxt = n_lanes
+    written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`
+    while True:
+        s, h, r = lane
+        key, s, h, r, _ = _play_chunk(key, s, h, r, humans, robot, config, chunk)
+        lane = (s, h, r)
+        done = np.asarray(s.done)
+        if not (done & ~written).any():
+            continue
+        held = lane_game.copy()
+        replace = np.zeros(n_lanes, bool)
+        for i in np.flatnonzero(done)[: max(0, g - nxt)]:
+            replace[i] = True
+            lane_game[i] = nxt
+            nxt += 1
+        lane, finals = _refill(
+            lane, full, finals, axes, jnp.asarray(held), jnp.asarray(replace),
+            jnp.asarray(lane_game),
+        )  # fmt: skip
+        written = done & ~replace
+        if written.all():
+            return finals

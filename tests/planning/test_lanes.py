@@ -1,0 +1,88 @@
+"""Games played in lanes (`lfg.game.lanes`) end exactly as they do in `play`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from tiny_model import tiny_params
+
+from lfg.errors import LfgError
+from lfg.experiments.tasks import CellSpec, initial_conditions, run_cell
+from lfg.game.lanes import lane_period, play_lanes
+from lfg.game.rollout import play
+from lfg.humans.presets import load_humans
+from lfg.planning.registry import make_policy
+
+# Compared: everything but agent_vel (the last move, which `play` zeroes one step after a
+# game ends and so keeps only for the games that end on its last step).
+FIELDS = ("agent_pos", "goal_alive", "captured_at", "first_captured", "t", "done")
+
+
+def _cell(kind="adversarial", games=10, max_steps=400, seed=3):
+    cell = CellSpec(kind, 4, 2, games, seed, max_steps)
+    preset = load_humans(None)
+    state, task, key = initial_conditions(cell)
+    return preset.humans, preset.game(cell.config()), state, task, key
+
+
+def _assert_same_ends(key, state, config, humans, robot, task, **kw):
+    want = play(key, state, config, humans, robot, task=task).final
+    got = play_lanes(key, state, config, humans, robot, task=task, **kw)
+    t = np.asarray(want.t)
+    # The games end at different steps, so lanes were refilled at several boundaries.
+    assert len(set((t // 10).tolist())) > 3
+    for f in FIELDS:
+        np.testing.assert_array_equal(np.asarray(getattr(got, f)), np.asarray(getattr(want, f)), f)
+
+
+@pytest.mark.parametrize(
+    ("kind", "name", "settings"),
+    [
+        ("adversarial", "LFG_closest_pursuer", {}),
+        ("adversarial", "LFG_plan_closest", {"horizon": 4, "segments": (2, 2)}),
+        # A planning clock of 3 steps: refills every lcm(2, 3, 5) = 30 steps.
+        ("cooperative", "LFG_plan_closest", {"horizon": 6, "replan_every": 3}),
+        ("adversarial", "lead_from_ahead", {}),
+    ],
+)
+def test_lanes_end_every_game_as_play_does(kind, name, settings):
+    humans, config, state, task, key = _cell(kind)
+    model = tiny_params() if name.startswith("LFG") else None
+    robot = make_policy(name, kind, model, **settings) if model else make_policy(name, kind)
+    _assert_same_ends(key, state, config, humans, robot, task, lanes=3)
+
+
+def test_lane_period_is_the_models_common_clock():
+    humans = load_humans(None).humans
+    plan = make_policy("LFG_plan_closest", "adversarial", tiny_params(), horizon=6, replan_every=3)
+    assert lane_period(humans, plan) == 30  # model down-sampling 2, planning 3, walks 5
+    assert lane_period(humans, make_policy("lead_from_ahead", "adversarial")) == 1
+    # Noisy humans and a random robot draw numbers while playing: no lanes.
+    assert lane_period(load_humans("noisy").humans) is None
+    assert lane_period(humans, make_policy("random", "adversarial")) is None
+
+
+def test_models_that_cannot_play_in_lanes_and_bad_settings_are_refused():
+    humans, config, state, task, key = _cell(games=2)
+    lead = make_policy("lead_from_ahead", "adversarial")
+    with pytest.raises(LfgError, match="lane_period"):
+        play_lanes(key, state, config, humans, make_policy("random", "adversarial"), task=task)
+    for field, kw in (("lanes", {"lanes": 0}), ("chunk", {"chunk": 2.5})):
+        with pytest.raises(LfgError, match=field):
+            play_lanes(key, state, config, humans, lead, task=task, **kw)
+
+
+def test_run_cell_gives_the_same_outcomes_with_and_without_lanes():
+    cell = CellSpec("cooperative", 4, 3, 8, 11, 400)
+    robots = {
+        "lead": make_policy("lead_from_ahead", "cooperative"),
+        "lfg": make_policy("LFG_influential_pursuer", "cooperative", tiny_params()),
+    }
+    a = run_cell(cell, robots, lanes=2)
+    b = run_cell(cell, robots, lanes=None)
+    for name in robots:
+        for f in ("game_time", "success", "captured"):
+            np.testing.assert_array_equal(getattr(a[name], f), getattr(b[name], f))
+    assert a["lfg"].trajectory is None
+    kept = run_cell(cell, {"lead": robots["lead"]}, keep_trajectories=True, lanes=2)
+    assert kept["lead"].trajectory is not None  # trajectories: played whole, not in lanes
