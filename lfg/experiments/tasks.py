@@ -18,10 +18,11 @@ from lfg.game.rollout import Trajectory, play
 from lfg.game.task import TaskSpec, draw_games
 from lfg.humans.presets import HumanPreset, from_dict, load_humans
 
-# Games in play at once for the models that allow it (`run_cell`): measured on cooperative
-# 4:5 with LFG_closest_pursuer (100 games), 16, 32 and 50 lanes played equally fast, about
-# 45 % faster than all 100 games at once (docs/reproduction.md).
-LANES = 32
+# Games in play at once for the models that allow it (`run_cell`). On cooperative 4:5 with
+# LFG_closest_pursuer (100 games) 16, 32 and 50 lanes played equally fast, about 45 % faster
+# than all 100 games at once (docs/reproduction.md). 30: the claims' and ablations' 30-game
+# cells then play the same compiled lanes as the tables' cells of their n and m.
+LANES = 30
 
 
 @dataclass(frozen=True)
