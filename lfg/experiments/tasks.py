@@ -18,11 +18,14 @@ from lfg.game.rollout import Trajectory, play
 from lfg.game.task import TaskSpec, draw_games
 from lfg.humans.presets import HumanPreset, from_dict, load_humans
 
-# Games in play at once for the models that allow it (`run_cell`). On cooperative 4:5 with
-# LFG_closest_pursuer (100 games) 16, 32 and 50 lanes played equally fast, about 45 % faster
-# than all 100 games at once (docs/reproduction.md). 30: the claims' and ablations' 30-game
-# cells then play the same compiled lanes as the tables' cells of their n and m.
+# Games in play at once for the models that allow it (`run_cell`), in cells of at least
+# LANE_GAMES x LANES games. Measured (docs/reproduction.md): on cooperative 4:5 with
+# LFG_closest_pursuer (100 games) 16, 32 and 50 lanes played equally fast, 45 % faster
+# than all 100 games at once (a cell's job, compilation included: 17-26 % faster); on
+# 50- and 60-game cells 30 lanes made the job 8-15 % slower (a lane step costs more than
+# its share of a batch step at these sizes, and fewer games are left waiting).
 LANES = 30
+LANE_GAMES = 3
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,9 @@ def run_cell(
 
     humans: a `HumanPreset` (its humans and body radius), a human model (e.g. `TaskHumans`)
     or None (the `default` preset). lanes: games in play at once where the humans and the
-    policy allow it and no trajectories are kept (`lfg.game.lanes`: the same outcomes, the
-    finished games' steps not computed); None: every game to the end of the longest.
+    policy allow it, the cell has at least `LANE_GAMES` times as many games and no
+    trajectories are kept (`lfg.game.lanes`: the same outcomes, the finished games' steps
+    not computed); None: every game to the end of the longest.
     game_time: steps until the game ended (1000 = time limit). success: the captured goal is
     g* (cooperative only). captured: index of the first captured goal, -1 if none.
     """
@@ -87,7 +91,8 @@ def run_cell(
     state, task, k_play = initial_conditions(cell)
     out = {}
     for name, policy in policies.items():
-        if lanes and not keep_trajectories and lane_period(humans, policy) is not None:
+        laned = lanes and cell.n_games >= LANE_GAMES * lanes and not keep_trajectories
+        if laned and lane_period(humans, policy) is not None:
             tr = None
             final = play_lanes(k_play, state, config, humans, policy, task=task, lanes=lanes)
         else:

@@ -79,6 +79,13 @@ def _take(leaves, axes, idx):
 
 
 @eqx.filter_jit
+def _gather(full, axes, idx):
+    """The games `idx` of `full` (one program, not one per leaf)."""
+    leaves, tree = jax.tree.flatten(full)
+    return jax.tree.unflatten(tree, _take(leaves, axes, idx))
+
+
+@eqx.filter_jit
 def _refill(lane, full, finals, axes, lane_game, replace, new_game):
     """Write the lanes' finished games into `finals` (G games, batch last; lane l holds
     game `lane_game[l]`) and start game `new_game[l]` in each lane l where `replace[l]`.
@@ -157,8 +164,7 @@ def play_lanes(
 
     n_lanes = min(lanes, g)
     lane_game = np.arange(n_lanes)
-    leaves, tree = jax.tree.flatten(full)
-    lane = jax.tree.unflatten(tree, _take(leaves, axes, jnp.asarray(lane_game)))
+    lane = _gather(full, axes, jnp.asarray(lane_game))
     finals = state
     nxt = n_lanes
     written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`

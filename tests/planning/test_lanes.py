@@ -72,14 +72,21 @@ def test_models_that_cannot_play_in_lanes_and_bad_settings_are_refused():
             play_lanes(key, state, config, humans, lead, task=task, **kw)
 
 
-def test_run_cell_gives_the_same_outcomes_with_and_without_lanes():
+def test_run_cell_gives_the_same_outcomes_with_and_without_lanes(monkeypatch):
+    import lfg.experiments.tasks as tasks
+
+    laned = []
+    monkeypatch.setattr(tasks, "play_lanes", lambda *a, **k: laned.append(1) or play_lanes(*a, **k))
     cell = CellSpec("cooperative", 4, 3, 8, 11, 400)
     robots = {
         "lead": make_policy("lead_from_ahead", "cooperative"),
         "lfg": make_policy("LFG_influential_pursuer", "cooperative", tiny_params()),
     }
-    a = run_cell(cell, robots, lanes=2)
+    a = run_cell(cell, robots, lanes=2)  # 8 games: at least 3 per lane
+    assert len(laned) == 2
     b = run_cell(cell, robots, lanes=None)
+    run_cell(cell, robots, lanes=4)  # 2 games per lane: too few to gain, played whole
+    assert len(laned) == 2
     for name in robots:
         for f in ("game_time", "success", "captured"):
             np.testing.assert_array_equal(getattr(a[name], f), getattr(b[name], f))
