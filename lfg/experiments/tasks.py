@@ -124,10 +124,13 @@ def _playable(
 ) -> list[Any]:
     """The policies of one job, with policies that can share one compilation grouped.
 
-    Simple baselines go behind one `SwitchRobot`; LFG policies differ only in traced fields
-    (target, flat, no_followers), so they share the compiled game by themselves.
+    Simple baselines go behind one `SwitchRobot` (all computed, one chosen); the others
+    (the planners and `lead_from_ahead`) behind one `BranchRobot` (only the chosen one
+    computed), with one slot per compiled structure: the paper's LFG rows differ only in
+    traced fields (target, flat, no_followers) and share one.
     Returns one policy object per entry, in order.
     """
+    from lfg.planning.branch import branch_robots
     from lfg.planning.registry import make_policy, policy_spec
     from lfg.planning.switch import SwitchRobot
 
@@ -147,6 +150,9 @@ def _playable(
             out.append(make_policy(name, kind, model, **{"horizon": horizon, **(planner or {})}))
         else:
             out.append(make_policy(name, kind, **(planner or {})))
+    rest = [i for i, (name, _) in enumerate(policies) if not specs[name].switchable]
+    for i, robot in zip(rest, branch_robots([out[i] for i in rest]), strict=True):
+        out[i] = robot
     return out
 
 
@@ -226,9 +232,9 @@ def group_runs(
 
     runs: (kind, n_players, n_goals, n_games, seed, policy, planner or None) tuples. Runs on
     the same games share a job per family of policies that share a compilation: one for the
-    simple baselines, one per builder of the others (the paper's LFG rows differ only in
-    traced fields; the planners of `plan_policy` compile apart from them), so a pool's
-    workers can share a cell.
+    simple baselines (a `SwitchRobot`), one for the others (a `BranchRobot`: the game and
+    the humans compile once for the planners and `lead_from_ahead`), so a pool's workers
+    can share a cell.
     Returns the jobs, LFG jobs first (the longest first, for a pool of workers), and for each
     job the indices of the runs it answers.
     """
@@ -237,7 +243,7 @@ def group_runs(
     groups: dict[tuple, list[int]] = {}
     for i, (kind, n, m, games, seed, policy, _planner) in enumerate(runs):
         spec = policy_spec(policy)
-        family = "" if spec.switchable else spec.build.__qualname__
+        family = "" if spec.switchable else "branch"
         groups.setdefault((family, kind, n, m, games, seed), []).append(i)
     order = sorted(groups, key=lambda g: (not g[0], -g[2] * g[4], g[0]))
     jobs = [

@@ -63,13 +63,10 @@ def test_runs_are_grouped_by_the_family_that_shares_a_compilation():
     runs.append(("adversarial", 3, 2, 3, 9, "random", None))
     jobs, members = group_runs(runs, "model.eqx", 20, 100, None)
     named = [[p for p, _ in job[5]] for job in jobs]
-    # Model policies first (the larger cell first), the paper's LFG rows together, the
-    # planners of plan_policy apart, the switchable baselines together per cell.
-    assert named[:2] in (
-        [["LFG_closest_pursuer", "LFG_influential_pursuer"], ["LFG_plan_closest"]],
-        [["LFG_plan_closest"], ["LFG_closest_pursuer", "LFG_influential_pursuer"]],
-    )
-    assert named[2:] == [["random", "stay"], ["random"]]
+    # Model policies first (the larger cell first), the planners together (one
+    # BranchRobot), the switchable baselines together per cell.
+    assert named[0] == ["LFG_plan_closest", "LFG_closest_pursuer", "LFG_influential_pursuer"]
+    assert named[1:] == [["random", "stay"], ["random"]]
     # Every run is answered once, in the order given.
     results = [[{"run": i} for i in idx] for idx in members]
     assert [r["run"] for r in ungroup(members, results)] == list(range(len(runs)))
