@@ -19,6 +19,7 @@ from lfg.game.config import GameConfig
 from lfg.game.core import reset_batch
 from lfg.game.rollout import play
 from lfg.humans.presets import HumanPreset, edge_humans, load_humans
+from lfg.planning.branch import branch_robots
 from lfg.planning.registry import make_policy, policy_spec
 from lfg.planning.task import TaskSpec
 
@@ -80,7 +81,9 @@ def run_edge_task(
     humans = edge_humans(preset)
     task = TaskSpec("edge", jnp.full((n_tasks,), -1, jnp.int32), jnp.zeros((n_tasks,), jnp.int32))
     out = {}
-    for name, policy in policies.items():
+    # Behind one branch, the game and the humans compile once for every policy.
+    robots = dict(zip(policies, branch_robots(list(policies.values())), strict=True))
+    for name, policy in robots.items():
         tr = play(k_play, state, config, humans, policy, task=task)
         ds = trajectory_to_dataset(tr, state.goal_pos, config, np.arange(n_tasks), {})
         w = model.scores(ds)  # (n_tasks, T, A, A + M)
