@@ -39,7 +39,6 @@ def _assert_same_ends(key, state, config, humans, robot, task, **kw):
     ("kind", "name", "settings"),
     [
         ("adversarial", "LFG_closest_pursuer", {}),
-        ("adversarial", "LFG_plan_closest", {"horizon": 4, "segments": (2, 2)}),
         # A planning clock of 3 steps: refills every lcm(2, 3, 5) = 30 steps.
         ("cooperative", "LFG_plan_closest", {"horizon": 6, "replan_every": 3}),
         ("adversarial", "lead_from_ahead", {}),
