@@ -13,18 +13,15 @@ import numpy as np
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
-from lfg.game.lanes import lane_period, play_lanes
+from lfg.game.lanes import LANES, lane_period, play_lanes
 from lfg.game.rollout import Trajectory, play
 from lfg.game.task import TaskSpec, draw_games
 from lfg.humans.presets import HumanPreset, from_dict, load_humans
 
-# Games in play at once for the models that allow it (`run_cell`), in cells of at least
-# LANE_GAMES x LANES games. Measured (docs/reproduction.md): on cooperative 4:5 with
-# LFG_closest_pursuer (100 games) 16, 32 and 50 lanes played equally fast, 45 % faster
-# than all 100 games at once (a cell's job, compilation included: 17-26 % faster); on
-# 50- and 60-game cells 30 lanes made the job 8-15 % slower (a lane step costs more than
-# its share of a batch step at these sizes, and fewer games are left waiting).
-LANES = 30
+# `run_cell` plays in `lfg.game.lanes.LANES` lanes the cells of at least LANE_GAMES x LANES
+# games: a whole job (compilation included) on a 100-game cooperative cell was 17-26 %
+# faster in 30 lanes, on 50- and 60-game cells 8-15 % slower (a lane step costs more than
+# its share of a batch step at these sizes, and fewer games wait), docs/reproduction.md.
 LANE_GAMES = 3
 
 
@@ -89,9 +86,9 @@ def run_cell(
         preset = load_humans(humans)
         humans, config = preset.humans, preset.game(config)
     state, task, k_play = initial_conditions(cell)
+    laned = lanes and cell.n_games >= LANE_GAMES * lanes and not keep_trajectories
     out = {}
     for name, policy in policies.items():
-        laned = lanes and cell.n_games >= LANE_GAMES * lanes and not keep_trajectories
         if laned and lane_period(humans, policy) is not None:
             tr = None
             final = play_lanes(k_play, state, config, humans, policy, task=task, lanes=lanes)

@@ -39,6 +39,11 @@ from lfg.game.rollout import _play_chunk
 from lfg.game.state import GameState
 from lfg.game.task import TaskSpec, free_task
 
+# Games in play at once. Measured on cooperative 4:5 with LFG_closest_pursuer (100 games):
+# 16, 32 and 50 lanes played equally fast, 45 % faster than all 100 games at once
+# (docs/reproduction.md, "Cooperative cells in lanes").
+LANES = 30
+
 
 def lane_period(*models: Any) -> int | None:
     """The steps lane refills must be a multiple of for all `models` (None: some model
@@ -118,7 +123,7 @@ def play_lanes(
     humans: Any,
     robot: Any = None,
     task: TaskSpec | None = None,
-    lanes: int = 32,
+    lanes: int = LANES,
     chunk: int = 10,
 ) -> GameState:
     """Every game of `state` (G games, one batch axis, last) played to its end in `lanes`

@@ -53,16 +53,18 @@ class BranchRobot(eqx.Module):
 def same_structure(a: Any, b: Any) -> bool:
     """Whether policies `a` and `b` compile to the same program: the same settings and
     array shapes, whatever the arrays hold (e.g. the LFG rows' traced target rules)."""
-    sa, sb = eqx.partition(a, eqx.is_array), eqx.partition(b, eqx.is_array)
-    shapes = lambda t: [(x.shape, x.dtype) for x in jax.tree.leaves(t)]  # noqa: E731
-    same_static = jax.tree.structure(sa[1]) == jax.tree.structure(sb[1]) and jax.tree.leaves(
-        sa[1]
-    ) == jax.tree.leaves(sb[1])
-    return (
-        same_static
-        and jax.tree.structure(sa[0]) == jax.tree.structure(sb[0])
-        and shapes(sa[0]) == shapes(sb[0])
-    )
+
+    def signature(p: Any) -> tuple:
+        arrays, settings = eqx.partition(p, eqx.is_array)
+        shapes = [(x.shape, x.dtype) for x in jax.tree.leaves(arrays)]
+        return (
+            jax.tree.structure(arrays),
+            shapes,
+            jax.tree.structure(settings),
+            jax.tree.leaves(settings),
+        )
+
+    return signature(a) == signature(b)
 
 
 def branch_robots(policies: list[Any]) -> list[Any]:
