@@ -35,9 +35,9 @@ import numpy as np
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
-from lfg.game.rollout import _play_chunk
+from lfg.game.rollout import play_chunk, play_start
 from lfg.game.state import GameState
-from lfg.game.task import TaskSpec, free_task
+from lfg.game.task import TaskSpec
 
 # Games in play at once. Measured on cooperative 4:5 with LFG_closest_pursuer (100 games):
 # 16, 32 and 50 lanes played equally fast, 45 % faster than all 100 games at once
@@ -135,8 +135,6 @@ def play_lanes(
     """
     if state.t.ndim != 1:
         raise LfgError("state", "play_lanes takes a batch-last state with one batch axis")
-    if config.has_robot and robot is None:
-        raise LfgError("robot", "the configuration has a robot but no robot policy was given")
     if not isinstance(lanes, int) or lanes < 1:
         raise LfgError("lanes", f"must be an integer >= 1, got {lanes!r}")
     if not isinstance(chunk, int) or chunk < 1:
@@ -151,11 +149,7 @@ def play_lanes(
     chunk = -(-chunk // period) * period
     g = int(state.t.shape[0])
     # The same keys and start memories as `play`, for the whole batch at once.
-    kh, kr, key = jax.random.split(key, 3)
-    hstate = humans.init(kh, state, config)
-    if task is None:
-        task = free_task(state.t.shape)
-    rstate = robot.init(kr, state, config, task) if robot is not None else None
+    kh, kr, key, task, hstate, rstate = play_start(key, state, config, humans, robot, task=task)
     full = (state, hstate, rstate)
     grown = _grown(state, g + 1)
     probe = (
@@ -175,7 +169,7 @@ def play_lanes(
     written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`
     while True:
         s, h, r = lane
-        key, s, h, r, _ = _play_chunk(key, s, h, r, humans, robot, config, chunk)
+        key, s, h, r, _ = play_chunk(key, s, h, r, humans, robot, config, chunk)
         lane = (s, h, r)
         done = np.asarray(s.done)
         if not (done & ~written).any():

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.core import step
 from lfg.game.state import GameState
@@ -41,7 +42,9 @@ def _robot_action(robot, key, rstate, state, config):
 
 
 @eqx.filter_jit
-def _play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
+def play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
+    """`n_steps` steps of every game: (key, state, hstate, rstate, records), where records
+    are (agent_pos, action, leader, goal_alive), each with a leading (n_steps,) time axis."""
     # filter_jit: settings objects are static, a policy's arrays (model weights) are traced.
     def one(carry, _):
         state, hstate, rstate, key = carry
@@ -66,6 +69,42 @@ def _play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n
     return key, state, hstate, rstate, rec
 
 
+class PlayStart(NamedTuple):
+    """What a rollout starts from: the humans', the robot's and the play key, the task and
+    the models' memories (`play` and `lfg.game.lanes.play_lanes` start alike)."""
+
+    kh: jax.Array
+    kr: jax.Array
+    key: jax.Array
+    task: TaskSpec
+    hstate: Any
+    rstate: Any
+
+
+def play_start(
+    key: jax.Array,
+    state: GameState,
+    config: GameConfig,
+    humans: Any,
+    robot: Any = None,
+    hstate: Any = None,
+    rstate: Any = None,
+    task: TaskSpec | None = None,
+) -> PlayStart:
+    """Check that a robot game has a policy, split `key` into (humans', robot's, play) keys
+    and fill in the defaults: `free_task` and each model's `init` memory."""
+    if config.has_robot and robot is None:
+        raise LfgError("robot", "the configuration has a robot but no robot policy was given")
+    kh, kr, key = jax.random.split(key, 3)
+    if hstate is None:
+        hstate = humans.init(kh, state, config)
+    if task is None:
+        task = free_task(state.t.shape)
+    if rstate is None and robot is not None:
+        rstate = robot.init(kr, state, config, task)
+    return PlayStart(kh, kr, key, task, hstate, rstate)
+
+
 def play(
     key: jax.Array,
     state: GameState,
@@ -86,22 +125,13 @@ def play(
         task: the robot's `lfg.game.task.TaskSpec` (default: no task).
         chunk: steps per jitted scan; play stops early once every game is done.
     """
-    if config.has_robot and robot is None:
-        from lfg.errors import LfgError
-
-        raise LfgError("robot", "the configuration has a robot but no robot policy was given")
-    kh, kr, key = jax.random.split(key, 3)
-    if hstate is None:
-        hstate = humans.init(kh, state, config)
-    if rstate is None and robot is not None:
-        if task is None:
-            task = free_task(state.t.shape)
-        rstate = robot.init(kr, state, config, task)
+    start = play_start(key, state, config, humans, robot, hstate, rstate, task)
+    key, hstate, rstate = start.key, start.hstate, start.rstate
     recs = []
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(state.done)):
         n = min(chunk, left)
-        key, state, hstate, rstate, rec = _play_chunk(
+        key, state, hstate, rstate, rec = play_chunk(
             key, state, hstate, rstate, humans, robot, config, n
         )
         recs.append(rec)
