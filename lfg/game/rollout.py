@@ -45,6 +45,7 @@ def _robot_action(robot, key, rstate, state, config):
 def play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
     """`n_steps` steps of every game: (key, state, hstate, rstate, records), where records
     are (agent_pos, action, leader, goal_alive), each with a leading (n_steps,) time axis."""
+
     # filter_jit: settings objects are static, a policy's arrays (model weights) are traced.
     def one(carry, _):
         state, hstate, rstate, key = carry
