@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import time
+from dataclasses import replace
 from functools import partial
 from typing import Any
 
@@ -39,12 +40,26 @@ def bench_lfg(
     n_steps: int = 1000,
     repeats: int = 3,
     seed: int = 0,
+    body_radii: tuple[float | None, ...] = (None,),
 ) -> list[dict[str, Any]]:
     """Agent-steps/s of assigned-leader games, batch axis last, compile time excluded.
 
     Only steps of games still running count (a finished game is frozen but still costs).
+    body_radii: the game's `body_radius` of each set of rows (None: the game's default);
+    0 plays point agents, as the paper's are (no body rule, no sidestepping).
     """
-    config = GameConfig(n_humans=n_agents, n_goals=n_goals, max_steps=10**9)
+    rows = []
+    for radius in body_radii:
+        base = GameConfig(n_humans=n_agents, n_goals=n_goals, max_steps=10**9)
+        config = base if radius is None else replace(base, body_radius=float(radius))
+        rows += _bench_config(config, batch_sizes, n_steps, repeats, seed)
+    return rows
+
+
+def _bench_config(
+    config: GameConfig, batch_sizes: tuple[int, ...], n_steps: int, repeats: int, seed: int
+) -> list[dict[str, Any]]:
+    n_agents, n_goals = config.n_humans, config.n_goals
     humans = AssignedLeaderHumans()
     rows = []
     for b in batch_sizes:
@@ -65,6 +80,7 @@ def bench_lfg(
                 "simulator": "lfg",
                 "batch": b,
                 "agents": n_agents,
+                "body_radius": config.body_radius,
                 "agent_steps_per_s": float(live) * n_agents / best,
                 "game_steps_per_s": float(live) / best,
             }

@@ -7,14 +7,24 @@ import json
 
 
 def _ints(s: str) -> tuple[int, ...]:
-    from lfg.errors import LfgError
-
+    """--batch-sizes: comma-separated integers >= 1 (argparse names the option on error)."""
     try:
         v = tuple(int(x) for x in s.split(","))
     except ValueError:
-        raise LfgError("batch-sizes", f"comma-separated positive integers, got {s!r}") from None
+        v = ()
     if not v or min(v) < 1:
-        raise LfgError("batch-sizes", f"comma-separated positive integers, got {s!r}")
+        raise argparse.ArgumentTypeError(f"comma-separated integers >= 1, got {s!r}")
+    return v
+
+
+def _radii(s: str) -> tuple[float, ...]:
+    """--body-radius: comma-separated numbers in [0, 50), the game's allowed radii."""
+    try:
+        v = tuple(float(x) for x in s.split(","))
+    except ValueError:
+        v = ()
+    if not v or min(v) < 0 or max(v) >= 50:
+        raise argparse.ArgumentTypeError(f"comma-separated numbers in [0, 50), got {s!r}")
     return v
 
 
@@ -26,6 +36,13 @@ def add_parser(sub) -> None:
     s.add_argument("--agents", type=int, default=6)
     s.add_argument("--goals", type=int, default=4)
     s.add_argument("--steps", type=int, default=1000)
+    s.add_argument(
+        "--body-radius",
+        type=_radii,
+        default=(None,),
+        help="the game's body radius, or several (e.g. 3,0: with bodies, then point agents); "
+        "default the game's",
+    )
     s.add_argument("--no-others", action="store_true", help="skip mpe2 and JaxMARL")
     s.add_argument("--json", action="store_true", help="print JSON instead of a table")
     s.set_defaults(func=run_sim)
@@ -94,8 +111,11 @@ def print_rows(rows: list[dict], as_json: bool) -> None:
         if "skipped" in r:
             print(f"{r['simulator']:<22} skipped: {r['skipped']}")
             continue
+        name = r["simulator"]
+        if "body_radius" in r:
+            name += f" (body {r['body_radius']:g})"
         print(
-            f"{r['simulator']:<22} batch {r['batch']:>6}  agents {r['agents']}  "
+            f"{name:<22} batch {r['batch']:>6}  agents {r['agents']}  "
             f"{r['agent_steps_per_s'] / 1e6:10.3f} M agent-steps/s"
         )
 
@@ -109,6 +129,7 @@ def run_sim(args: argparse.Namespace) -> int:
         n_agents=args.agents,
         n_goals=args.goals,
         n_steps=args.steps,
+        body_radii=args.body_radius,
     )
     print_rows(rows, args.json)
     return 0
