@@ -15,7 +15,6 @@ parts) is then negative.
 from __future__ import annotations
 
 import time
-from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
@@ -23,36 +22,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-# jax.monitoring's duration events of a compile (jax._src.dispatch).
-_EVENTS = {
-    "/jax/core/compile/jaxpr_trace_duration": "trace_s",
-    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
-    "/jax/core/compile/backend_compile_duration": "compile_s",
-}
-
-
-class _CompileTimes:
-    """Sums of jax.monitoring's trace, lowering and compile durations while active."""
-
-    def __init__(self) -> None:
-        self.totals: dict[str, float] = defaultdict(float)
-        self.active = False
-        jax.monitoring.register_event_duration_secs_listener(self._on)
-
-    def _on(self, event: str, duration: float, **_: Any) -> None:
-        if self.active and event in _EVENTS:
-            self.totals[_EVENTS[event]] += duration
-
-
-_LISTENER: _CompileTimes | None = None
-
-
-def _listener() -> _CompileTimes:
-    # jax.monitoring has no way to unregister one listener: register ours once.
-    global _LISTENER
-    if _LISTENER is None:
-        _LISTENER = _CompileTimes()
-    return _LISTENER
+from lfg.experiments.compile_clock import compile_seconds, seconds_since
 
 
 def _per_call(fn: Callable, *args: Any, repeats: int) -> float:
@@ -97,15 +67,11 @@ def profile_cell_job(
     (pol,) = _playable(kind, [(policy, None)], str(shipped_model_path("3p")), horizon)
 
     jax.clear_caches()
-    times = _listener()
-    times.totals.clear()
-    times.active = True
-    try:
-        t0 = time.perf_counter()
-        out = run_cell(cell, {policy: pol}, humans=preset)[policy]
-        wall = time.perf_counter() - t0
-    finally:
-        times.active = False
+    before = compile_seconds()
+    t0 = time.perf_counter()
+    out = run_cell(cell, {policy: pol}, humans=preset)[policy]
+    wall = time.perf_counter() - t0
+    compiled = seconds_since(before)
     t0 = time.perf_counter()
     run_cell(cell, {policy: pol}, humans=preset)
     play = time.perf_counter() - t0
@@ -140,7 +106,7 @@ def profile_cell_job(
         "n_games": n_games,
         "policy": policy,
         "wall_s": wall,
-        **{k: times.totals.get(k, 0.0) for k in ("trace_s", "lower_s", "compile_s")},
+        **compiled,
         "play_s": play,
         "steps": steps,
         "per_step_ms": per_step,

@@ -244,10 +244,15 @@ class Jobs:
 
 
 def _timed(fn, args):
-    """`fn(*args)` and its wall time in the worker (the run's per-section cost profile)."""
+    """`fn(*args)`, its wall time in the worker and the seconds of that spent tracing,
+    lowering and compiling programs (the run's per-section cost profile)."""
+    from lfg.experiments.compile_clock import compile_seconds, seconds_since
+
+    before = compile_seconds()
     t0 = time.perf_counter()
     out = fn(*args)
-    return out, time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    return out, wall, sum(seconds_since(before).values())
 
 
 class Run:
@@ -289,13 +294,22 @@ class Run:
         return out.finish([h.result()[0] for h in self.submit(out)])
 
     def store(
-        self, name: str, result: dict[str, Any], wall_s: float, job_s: list[float] | None = None
+        self,
+        name: str,
+        result: dict[str, Any],
+        wall_s: float,
+        job_s: list[float] | None = None,
+        compile_s: list[float] | None = None,
     ) -> dict[str, Any]:
-        """Save a finished section with its wall time (and its jobs' times); returns what a
-        resumed run reads back (tuples as lists, floats)."""
+        """Save a finished section with its wall time (and its jobs' times, and the part of
+        those spent compiling); returns what a resumed run reads back (tuples as lists,
+        floats)."""
         result["wall_s"] = round(wall_s, 1)
         if job_s is not None:  # the section's compute, summed over its jobs' workers
             result["jobs_s"] = round(float(sum(job_s)), 1)
+            result["n_jobs"] = len(job_s)
+        if compile_s is not None:
+            result["jobs_compile_s"] = round(float(sum(compile_s)), 1)
         result = json.loads(json.dumps(result, default=float))
         fp = json.loads(json.dumps(self.cfg.fingerprint()))  # tuples -> lists, as saved
         path = self.sections_dir / f"{name}.json"
@@ -1092,7 +1106,9 @@ def _run_queue(run: Run, queued: list[tuple[str, Jobs]], results: dict[str, Any]
                     bar.update(1)
             result = jobs.finish([o[0] for o in outs])
             wall = time.perf_counter() - t0
-            results[name] = run.store(name, result, wall, [o[1] for o in outs])
+            results[name] = run.store(
+                name, result, wall, [o[1] for o in outs], [o[2] for o in outs]
+            )
             run.results[name] = results[name]
             run.planned.discard(name)
     finally:

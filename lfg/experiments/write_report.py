@@ -479,4 +479,25 @@ def build_report(results: dict[str, Any], cfg: Any) -> Report:
         for kind, f in results["animations"]["files"].items():
             name = f.rsplit("/", 1)[-1]
             rep.image(name, f"{kind} task, LFG_influential_pursuer, graph edges as arrows")
+    _timings(rep, results)
     return rep
+
+
+def _timings(rep: Report, results: dict[str, Any]) -> None:
+    """Per section: its jobs' compute time and the part of it spent compiling programs."""
+    rows = []
+    for name, r in results.items():
+        if not isinstance(r, dict) or "jobs_s" not in r:
+            continue
+        c = r.get("jobs_compile_s")
+        share = "—" if c is None or not r["jobs_s"] else f"{c:.0f} ({100 * c / r['jobs_s']:.0f} %)"
+        rows.append([name, str(r.get("n_jobs", "—")), f"{r['jobs_s']:.0f}", share])
+    if not rows:
+        return
+    rep.heading("Where the time went")
+    rep.text(
+        "Job time is summed over the workers' jobs (two workers share this run's cores); "
+        "compiling is Python tracing and lowering plus XLA compilation, inside those jobs. "
+        "A section read back from an earlier run keeps that run's times."
+    )
+    rep.table(["section", "jobs", "job time (s)", "of which compiling (s)"], rows)

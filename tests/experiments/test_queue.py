@@ -12,7 +12,9 @@ from lfg.experiments.compile_cache import (
     default_cache_dir,
     with_opt_level,
 )
-from lfg.experiments.reproduce import Jobs, ReproduceConfig, Run, _run_queue
+from lfg.experiments.report import Report
+from lfg.experiments.reproduce import Jobs, ReproduceConfig, Run, _run_queue, _timed
+from lfg.experiments.write_report import _timings
 
 
 class RecordingBackend:
@@ -64,6 +66,35 @@ def test_the_queue_submits_costliest_first_and_finishes_sections_in_order(tmp_pa
     assert results["third"]["values"] == [8]
     assert (tmp_path / "sections" / "second.json").exists()
     assert results["first"]["jobs_s"] >= 0 and "wall_s" in results["first"]
+    assert results["first"]["n_jobs"] == 2
+    assert 0 <= results["first"]["jobs_compile_s"] <= results["first"]["jobs_s"] + 0.1
+
+
+def _fresh_program(x):
+    # A new function object each call: jit compiles it afresh.
+    return float(jax.jit(lambda v: v * 3.0 + 1.0)(x))
+
+
+def test_a_job_reports_the_seconds_it_spent_compiling():
+    out, wall, compiling = _timed(_fresh_program, (2.0,))
+    assert out == 7.0
+    assert 0 < compiling <= wall
+    # Nothing compiled: nothing counted.
+    out, wall, compiling = _timed(_double, (2,))
+    assert (out, compiling) == (4, 0.0)
+
+
+def test_the_report_lists_each_sections_job_and_compile_time():
+    rep = Report("r")
+    results = {
+        "fig7": {"wall_s": 30.0, "jobs_s": 20.0, "n_jobs": 1, "jobs_compile_s": 5.0},
+        "tables": {"wall_s": 90.0, "jobs_s": 160.0, "n_jobs": 8},  # before compile times
+    }
+    _timings(rep, results)
+    text = rep.markdown()
+    assert "Where the time went" in text
+    assert "| fig7 | 1 | 20 | 5 (25 %) |" in text
+    assert "| tables | 8 | 160 | — |" in text
 
 
 def test_the_compile_cache_is_set_for_the_block_and_restored_after(tmp_path):
