@@ -18,8 +18,9 @@ demo: $(STAMP)
 
 # Two pytest workers: the machines are 2-core, and a test waiting on a compile or a
 # subprocess leaves a core idle (13.3 min serial, 9.8 min with two workers, measured).
+# --durations: the slowest tests, in every CI log, for whoever trims the suite next.
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 --durations=15
 
 lint: $(STAMP)
 	$(BIN)/ruff check lfg tests

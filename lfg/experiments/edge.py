@@ -87,6 +87,9 @@ def run_edge_task(
         tr = play(k_play, state, config, humans, policy, task=task)
         ds = trajectory_to_dataset(tr, state.goal_pos, config, np.arange(n_tasks), {})
         w = model.scores(ds)  # (n_tasks, T, A, A + M)
-        w_ir = w[:, :, 0, config.robot_index]
+        # A copy, not a strided view: NumPy sums a view in another order than the
+        # contiguous copy a worker's pickled result arrives as (Fig. 7 differed by ~1e-6
+        # between the local and the process backend).
+        w_ir = np.ascontiguousarray(w[:, :, 0, config.robot_index])
         out[name] = EdgeResult(w_ir=w_ir, smoothed=smooth(w_ir, window))
     return out

@@ -77,6 +77,9 @@ def test_short_reproduction_writes_every_section(tmp_path):
     assert set(res["fig7"]) >= {"LFG", "random", "LFG_plan_edge", "lead_from_ahead"}
     assert "LFG_plan_closest (ours, not the paper's)" in md and "LFG_plan_edge - LFG " in md
     assert "<script" not in (tmp_path / "report.html").read_text()
+    # Where the time went: each section's jobs, and the part of them spent compiling.
+    assert "Where the time went" in md
+    assert 0 < res["tables"]["jobs_compile_s"] <= res["tables"]["jobs_s"]
     # A second run resumes: every section comes from its cache, with the same numbers.
     again = reproduce(cfg, PAPER_SECTIONS)
     assert again["table1"] == res["table1"] and again["tables"] == res["tables"]
