@@ -203,15 +203,14 @@ def run_plan(args: argparse.Namespace) -> int:
 
 
 def run_job(args: argparse.Namespace) -> int:
-    from lfg.errors import LfgError
+    from lfg.errors import check_int
     from lfg.experiments.profile_job import profile_cell_job
     from lfg.experiments.reproduce import parse_cells
     from lfg.planning.registry import policy_spec
 
     ((kind, n, m),) = parse_cells((args.cell,))
     policy_spec(args.policy)  # an unknown name fails here, with the allowed ones
-    if args.games < 1:
-        raise LfgError("games", f"must be an integer >= 1, got {args.games}")
+    check_int(args.games, "games")
     r = profile_cell_job(
         kind, n, m, args.games, args.policy, max_steps=args.steps, humans=args.humans
     )

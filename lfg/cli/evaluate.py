@@ -151,7 +151,7 @@ def run_real(args: argparse.Namespace) -> int:
 
 
 def run_ceiling(args: argparse.Namespace) -> int:
-    from lfg.errors import LfgError
+    from lfg.errors import check_int
     from lfg.experiments.ceiling import (
         format_ceiling,
         influence_ceiling,
@@ -162,8 +162,7 @@ def run_ceiling(args: argparse.Namespace) -> int:
     from lfg.experiments.tasks import CellSpec
     from lfg.humans.presets import load_humans
 
-    if args.games < 1:
-        raise LfgError("games", f"must be an integer >= 1, got {args.games}")
+    check_int(args.games, "games")
     cells = parse_cells(tuple(args.cells))
     preset = load_humans(args.humans)
     rows = tuple(r for r in args.rows.split(",") if r)

@@ -17,7 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 
 __all__ = [
     "PART_ENTRIES",
@@ -125,8 +125,7 @@ def width_groups(ds: Dataset, part_entries: int = PART_ENTRIES) -> list[tuple[np
     `part_entries` per part, the cost of compiling a scorer for one more shape. A dataset
     with a robot, or one best left whole, is one part: itself.
     """
-    if isinstance(part_entries, bool) or not isinstance(part_entries, int) or part_entries < 0:
-        raise LfgError("part_entries", f"must be an integer >= 0, got {part_entries!r}")
+    check_int(part_entries, "part_entries", 0)
     if ds.is_robot.any():
         return [(np.arange(ds.n_games), ds)]
     a, m, t = ds.n_agents, ds.n_goals, ds.n_steps

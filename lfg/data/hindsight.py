@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 
 __all__ = ["HindsightLabels", "destination_goals", "hindsight_labels"]
 
@@ -48,8 +48,7 @@ class HindsightLabels:
     min_speed: float = 0.2
 
     def __post_init__(self) -> None:
-        if not isinstance(self.heading_steps, int) or self.heading_steps < 1:
-            raise LfgError("heading_steps", f"must be an integer >= 1, got {self.heading_steps!r}")
+        check_int(self.heading_steps, "heading_steps")
         for name in ("ahead_min", "min_speed"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and np.isfinite(v) and v >= 0):

@@ -12,7 +12,7 @@ from tqdm.auto import tqdm
 
 import lfg
 from lfg.data.dataset import Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
 from lfg.game.core import reset
 from lfg.game.rollout import Trajectory, play
@@ -111,12 +111,9 @@ def simulate_dataset(
         humans: the assigned-leader model; default `AssignedLeaderHumans()`.
         batch: games simulated per jitted batch (memory ~ 16 kB x players per game).
     """
-    if not isinstance(n_players, int) or n_players < 1:
-        raise LfgError("players", f"must be an integer >= 1, got {n_players!r}")
-    if not isinstance(n_goals, int) or n_goals < 1:
-        raise LfgError("goals", f"must be an integer >= 1, got {n_goals!r}")
-    if not isinstance(n_games, int) or n_games < 1:
-        raise LfgError("games", f"must be an integer >= 1, got {n_games!r}")
+    check_int(n_players, "players")
+    check_int(n_goals, "goals")
+    check_int(n_games, "games")
     if config is None:
         config = GameConfig(n_humans=n_players, n_goals=n_goals)
     elif config.n_humans != n_players or config.n_goals != n_goals or config.has_robot:

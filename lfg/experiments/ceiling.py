@@ -24,7 +24,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.experiments.stats import summarize, summarize_rate
 
 # lead_from_ahead's macro (`LeadMacro`) at other settings: the default is turn 0.5, 12 ahead.
@@ -47,8 +47,7 @@ def robot_library(
     from lfg.planning.registry import make_policy, policy_names, policy_spec
     from lfg.planning.wander import WanderRobot
 
-    if isinstance(wanderers, bool) or not isinstance(wanderers, int) or wanderers < 0:
-        raise LfgError("wanderers", f"must be an integer >= 0, got {wanderers!r}")
+    check_int(wanderers, "wanderers", 0)
     lib = {n: make_policy(n, kind) for n in policy_names(kind) if not policy_spec(n).needs_model}
     lib.pop("wander", None)  # played below, one per seed
     if lead_variants and "lead_from_ahead" in lib:

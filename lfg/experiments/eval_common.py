@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from lfg.data.dataset import Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.graph.present import restrict_to_candidates
 from lfg.graph.prune import PRUNE_METHODS
 
@@ -75,9 +75,7 @@ def check_method(method: str) -> None:
 
 
 def check_stride(stride: Any) -> int:
-    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
-        raise LfgError("stride", f"must be an integer >= 1, got {stride!r}")
-    return int(stride)
+    return check_int(stride, "stride")
 
 
 def check_scorers(scorers: Any) -> dict[str, Scorer]:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.experiments import paper
 from lfg.fileio import atomic_write
 
@@ -138,8 +138,8 @@ class ReproduceConfig:
             raise LfgError("backend", f"unknown backend {self.backend!r}; allowed {list(BACKENDS)}")
         if self.cells is not None:
             parse_cells(self.cells)
-        if self.games is not None and (not isinstance(self.games, int) or self.games < 1):
-            raise LfgError("games", f"must be an integer >= 1, got {self.games!r}")
+        if self.games is not None:
+            check_int(self.games, "games")
         from lfg.experiments.compile_cache import check_opt_level
 
         check_opt_level(self.xla_opt_level)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 
 END_ON = ("first", "all")
 
@@ -57,10 +57,8 @@ class GameConfig:
     margin: float = 20.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_humans, int) or self.n_humans < 1:
-            raise LfgError("n_humans", f"must be an integer >= 1, got {self.n_humans!r}")
-        if not isinstance(self.n_goals, int) or self.n_goals < 1:
-            raise LfgError("n_goals", f"must be an integer >= 1, got {self.n_goals!r}")
+        check_int(self.n_humans, "n_humans")
+        check_int(self.n_goals, "n_goals")
         if not self.canvas > 0:
             raise LfgError("canvas", f"must be > 0, got {self.canvas!r}")
         for name in ("human_speed", "robot_speed", "capture_radius"):
@@ -73,8 +71,7 @@ class GameConfig:
             )
         if self.end_on not in END_ON:
             raise LfgError("end_on", f"must be one of {END_ON}, got {self.end_on!r}")
-        if not isinstance(self.max_steps, int) or self.max_steps < 1:
-            raise LfgError("max_steps", f"must be an integer >= 1, got {self.max_steps!r}")
+        check_int(self.max_steps, "max_steps")
         if not (isinstance(self.body_radius, int | float) and 0 <= self.body_radius < 50):
             raise LfgError("body_radius", f"must be in [0, 50), got {self.body_radius!r}")
         if self.min_separation < 0 or self.margin < 0 or 2 * self.margin >= self.canvas:

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
 from lfg.game.rollout import play_chunk, play_start
 from lfg.game.state import GameState
@@ -135,10 +135,8 @@ def play_lanes(
     """
     if state.t.ndim != 1:
         raise LfgError("state", "play_lanes takes a batch-last state with one batch axis")
-    if not isinstance(lanes, int) or lanes < 1:
-        raise LfgError("lanes", f"must be an integer >= 1, got {lanes!r}")
-    if not isinstance(chunk, int) or chunk < 1:
-        raise LfgError("chunk", f"must be an integer >= 1, got {chunk!r}")
+    check_int(lanes, "lanes")
+    check_int(chunk, "chunk")
     period = lane_period(humans, robot)
     if period is None:
         raise LfgError(

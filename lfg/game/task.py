@@ -7,13 +7,11 @@ a task (the experiments, `lfg bench plan`, the web server) draws it the same way
 
 from __future__ import annotations
 
-import operator
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
 from lfg.game.core import reset_batch
 from lfg.game.state import GameState
@@ -41,17 +39,6 @@ def free_task(batch_shape: tuple[int, ...] = ()) -> TaskSpec:
     return TaskSpec("free", none, none)
 
 
-def _count(name: str, value: object, lo: int) -> int:
-    """`value` as an int (NumPy integers allowed), or `LfgError` unless an integer >= lo."""
-    try:
-        n = operator.index(value)  # type: ignore[arg-type]
-    except TypeError:
-        n = None
-    if isinstance(value, bool) or n is None or n < lo:
-        raise LfgError(name, f"must be an integer >= {lo}, got {value!r}")
-    return n
-
-
 def draw_task(key: jax.Array, kind: str, n_games: int, n_goals: int, n_humans: int) -> TaskSpec:
     """The robot's task in each of `n_games` games, drawn at random (batch axis (n_games,)).
 
@@ -71,13 +58,13 @@ def draw_task(key: jax.Array, kind: str, n_games: int, n_goals: int, n_humans: i
     """
     if kind not in TASK_KINDS:
         raise LfgError("task", f"unknown task {kind!r}; allowed {list(TASK_KINDS)}")
-    n_games = _count("n_games", n_games, 1)
+    n_games = check_int(n_games, "n_games")
     none = jnp.full((n_games,), -1, jnp.int32)
     if kind == "cooperative":
-        n_goals = _count("n_goals", n_goals, 1)
+        n_goals = check_int(n_goals, "n_goals")
         return TaskSpec(kind, jax.random.randint(key, (n_games,), 0, n_goals, jnp.int32), none)
     if kind == "edge":
-        n_humans = _count("n_humans", n_humans, 1)
+        n_humans = check_int(n_humans, "n_humans")
         return TaskSpec(kind, none, jax.random.randint(key, (n_games,), 0, n_humans, jnp.int32))
     return TaskSpec(kind, none, none)
 

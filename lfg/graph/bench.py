@@ -9,7 +9,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from lfg.errors import LfgError
+from lfg.errors import check_int
 from lfg.graph.exact import prune_exact_unchecked
 from lfg.graph.greedy import prune_greedy_jit
 from lfg.graph.marginals import edge_marginals_jit
@@ -47,8 +47,7 @@ def bench_graph(
         greedy_graphs_per_s, exact_graphs_per_s, marginals_graphs_per_s.
     """
     for name, value in (("batch", batch), ("repeats", repeats)):
-        if not isinstance(value, int) or value < 1:
-            raise LfgError(name, f"must be an integer >= 1, got {value!r}")
+        check_int(value, name)
     w_np = random_weights_numpy(
         np.random.default_rng(seed), n_agents, n_goals, (batch,), concentration=1.0
     )

@@ -42,7 +42,7 @@ import numpy as np
 
 from lfg.data.compact import column_invariant
 from lfg.data.dataset import Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.graph.baselines import (
     _check_ds,
     _finish,
@@ -102,8 +102,7 @@ class MflicaSettings:
     def __post_init__(self) -> None:
         for name in ("window", "shift", "max_lag", "min_overlap", "goal_window"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise LfgError(name, f"must be an integer >= 1, got {v!r}")
+            check_int(v, name)
         if self.min_overlap <= self.max_lag or self.min_overlap > self.window:
             raise LfgError(
                 "min_overlap",

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.graph.greedy import prune_greedy_unchecked
 from lfg.graph.inference import most_influential_leader_unchecked, ultimate_goal_unchecked
 from lfg.graph.initiators import INITIATOR_MIN_CONFIDENCE, drop_unsure_leaders
@@ -79,8 +79,7 @@ class OnlineGraph(eqx.Module):
             raise LfgError("goal_pos", f"expected shape (G, M, 2), got {gp.shape}")
         if not np.isfinite(gp).all():
             raise LfgError("goal_pos", "contains NaN or infinite positions")
-        if not isinstance(n_agents, int | np.integer) or n_agents < 1:
-            raise LfgError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
+        check_int(n_agents, "n_agents")
         mc = min_confidence
         if not isinstance(mc, int | float) or isinstance(mc, bool) or not 0 <= mc <= 1:
             raise LfgError("min_confidence", f"must be a number in [0, 1], got {mc!r}")

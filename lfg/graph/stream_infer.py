@@ -44,7 +44,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from lfg.data.dataset import Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.fileio import atomic_output
 from lfg.graph.inference import most_influential_leader_unchecked, root_agent_unchecked
 from lfg.graph.initiators import INITIATOR_MIN_CONFIDENCE
@@ -263,8 +263,7 @@ def infer_graphs(
     if not hasattr(model, "params") or not hasattr(model, "init_stream"):
         raise LfgError("model", f"expected a LeadershipModel, got {type(model).__name__}")
     for name, v in (("chunk_steps", chunk_steps), ("games_per_batch", games_per_batch)):
-        if not isinstance(v, int) or v < 1:
-            raise LfgError(name, f"must be an integer >= 1, got {v!r}")
+        check_int(v, name)
     out = Path(out_path)
     if out.suffix.lower() != ".parquet":
         raise LfgError("out", f"expected a .parquet file, got {str(out)!r}")

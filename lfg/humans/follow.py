@@ -20,7 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 
@@ -59,8 +59,7 @@ class FollowRule:
                 raise LfgError(f"follow_rule.{name}", f"must be a cosine in [-1, 1], got {v!r}")
         for name in ("patience", "cooldown"):
             v = getattr(self, name)
-            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
-                raise LfgError(f"follow_rule.{name}", f"must be an integer >= 0, got {v!r}")
+            check_int(v, f"follow_rule.{name}", 0)
 
 
 class FollowState(eqx.Module):

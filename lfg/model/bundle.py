@@ -10,7 +10,7 @@ import numpy as np
 
 from lfg.data.compact import column_invariant
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.model import streaming
 from lfg.model.inference import scores_sampled
 from lfg.model.network import ModelConfig, ModelParams
@@ -77,8 +77,7 @@ class LeadershipModel:
             raise LfgError("goal_pos", f"expected shape (G, M >= 0, 2), got {gp.shape}")
         if not np.isfinite(gp).all():
             raise LfgError("goal_pos", "contains NaN or infinite positions")
-        if not isinstance(n_agents, int) or n_agents < 1:
-            raise LfgError("n_agents", f"must be an integer >= 1, got {n_agents!r}")
+        check_int(n_agents, "n_agents")
         return streaming.init_stream(self.params, jnp.asarray(gp), n_agents)
 
     def step_stream(

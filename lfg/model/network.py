@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.model.features import DEFAULT_FEATURES, feature_width, validate_features
 from lfg.model.lstm import LNLSTMCell
 from lfg.model.preprocess import Normaliser, PairInputs
@@ -49,10 +49,8 @@ class ModelConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "features", validate_features(self.features))
-        if not isinstance(self.hidden, int) or self.hidden < 1:
-            raise LfgError("hidden", f"must be an integer >= 1, got {self.hidden!r}")
-        if not isinstance(self.downsample, int) or self.downsample < 1:
-            raise LfgError("downsample", f"must be an integer >= 1, got {self.downsample!r}")
+        check_int(self.hidden, "hidden")
+        check_int(self.downsample, "downsample")
 
     @property
     def n_features(self) -> int:

@@ -22,7 +22,7 @@ import numpy as np
 from jax import Array
 
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
-from lfg.errors import LfgError
+from lfg.errors import check_int
 from lfg.model.features import feature_width, pair_features
 
 # A standard deviation below this means a constant column (e.g. a goal's velocity): it is
@@ -83,8 +83,7 @@ def sample_times(n_steps: int, downsample: int) -> np.ndarray:
 
 def downsample_dataset(ds: Dataset, downsample: int) -> Sampled:
     """Keep every `downsample`-th timestep of every game (see module docstring)."""
-    if not isinstance(downsample, int) or downsample < 1:
-        raise LfgError("downsample", f"must be an integer >= 1, got {downsample!r}")
+    check_int(downsample, "downsample")
     ds.validate()
     idx = sample_times(ds.n_steps, downsample)
     inside = idx[None, :] < ds.length[:, None]

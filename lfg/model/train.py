@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import optax
 
 from lfg.data.dataset import Dataset
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.model.batches import (
     Lanes,
     check_datasets,
@@ -112,8 +112,7 @@ class TrainConfig:
         }  # fmt: skip
         for name, lo in ints.items():
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-                raise LfgError(name, f"must be an integer >= {lo}, got {v!r}")
+            check_int(v, name, lo)
         if not isinstance(self.seed, int):
             raise LfgError("seed", f"must be an integer, got {self.seed!r}")
         if self.tbptt is not None and (

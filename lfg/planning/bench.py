@@ -9,7 +9,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.actions import N_ACTIONS
 from lfg.game.config import GameConfig
 from lfg.game.task import draw_games
@@ -45,8 +45,7 @@ def bench_plan(
     shapes.
     """
     for name, v, lo in (("batch_games", batch_games, 1), ("repeats", repeats, 1)):
-        if not isinstance(v, int) or v < lo:
-            raise LfgError(name, f"must be an integer >= {lo}, got {v!r}")
+        check_int(v, name, lo)
     if kind not in ("adversarial", "cooperative"):
         raise LfgError("kind", f"must be 'adversarial' or 'cooperative', got {kind!r}")
     if policy is None:

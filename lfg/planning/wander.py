@@ -16,7 +16,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
 from lfg.game.state import GameState
 from lfg.planning.motion import move_toward, robot_pos
@@ -43,8 +43,7 @@ class WanderRobot:
     every: int = 40
 
     def __post_init__(self) -> None:
-        if isinstance(self.every, bool) or not isinstance(self.every, int) or self.every < 1:
-            raise LfgError("every", f"must be an integer >= 1, got {self.every!r}")
+        check_int(self.every, "every")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise LfgError("seed", f"must be an integer, got {self.seed!r}")
 

@@ -6,7 +6,7 @@ import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from lfg.errors import LfgError
+from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
 
 # A study id appears in URLs and file names: keep it to a safe alphabet.
@@ -55,10 +55,8 @@ class TeamConfig:
     game: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.people, int) or self.people < 1:
-            raise LfgError("people", f"must be an integer >= 1, got {self.people!r}")
-        if not isinstance(self.sim_humans, int) or self.sim_humans < 0:
-            raise LfgError("sim_humans", f"must be an integer >= 0, got {self.sim_humans!r}")
+        check_int(self.people, "people")
+        check_int(self.sim_humans, "sim_humans", 0)
         if self.people + self.sim_humans > 8:
             raise LfgError("people", "at most 8 humans (people + simulated) per game")
         from lfg.planning.registry import policy_names, policy_spec
