@@ -29,3 +29,13 @@ def test_a_setting_refuses_a_bool_count():
     # Before the shared check some settings took True as 1.
     with pytest.raises(LfgError, match="n_humans"):
         GameConfig(n_humans=True)
+
+
+def test_a_numpy_count_is_stored_as_an_int():
+    import json
+    from dataclasses import asdict
+
+    config = GameConfig(n_humans=np.int64(3), n_goals=np.int32(2))
+    assert type(config.n_humans) is int and type(config.n_goals) is int
+    assert config == GameConfig(n_humans=3, n_goals=2)
+    json.dumps(asdict(config))  # serialises, as a plain int does

@@ -48,7 +48,7 @@ class HindsightLabels:
     min_speed: float = 0.2
 
     def __post_init__(self) -> None:
-        check_int(self.heading_steps, "heading_steps")
+        object.__setattr__(self, "heading_steps", check_int(self.heading_steps, "heading_steps"))
         for name in ("ahead_min", "min_speed"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and np.isfinite(v) and v >= 0):

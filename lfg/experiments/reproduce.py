@@ -139,7 +139,7 @@ class ReproduceConfig:
         if self.cells is not None:
             parse_cells(self.cells)
         if self.games is not None:
-            check_int(self.games, "games")
+            object.__setattr__(self, "games", check_int(self.games, "games"))
         from lfg.experiments.compile_cache import check_opt_level
 
         check_opt_level(self.xla_opt_level)

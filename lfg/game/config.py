@@ -57,8 +57,9 @@ class GameConfig:
     margin: float = 20.0
 
     def __post_init__(self) -> None:
-        check_int(self.n_humans, "n_humans")
-        check_int(self.n_goals, "n_goals")
+        # Stored as plain ints: a NumPy integer would not serialise (`to_dict`).
+        for name in ("n_humans", "n_goals", "max_steps"):
+            object.__setattr__(self, name, check_int(getattr(self, name), name))
         if not self.canvas > 0:
             raise LfgError("canvas", f"must be > 0, got {self.canvas!r}")
         for name in ("human_speed", "robot_speed", "capture_radius"):
@@ -71,7 +72,6 @@ class GameConfig:
             )
         if self.end_on not in END_ON:
             raise LfgError("end_on", f"must be one of {END_ON}, got {self.end_on!r}")
-        check_int(self.max_steps, "max_steps")
         if not (isinstance(self.body_radius, int | float) and 0 <= self.body_radius < 50):
             raise LfgError("body_radius", f"must be in [0, 50), got {self.body_radius!r}")
         if self.min_separation < 0 or self.margin < 0 or 2 * self.margin >= self.canvas:

@@ -101,8 +101,7 @@ class MflicaSettings:
 
     def __post_init__(self) -> None:
         for name in ("window", "shift", "max_lag", "min_overlap", "goal_window"):
-            v = getattr(self, name)
-            check_int(v, name)
+            object.__setattr__(self, name, check_int(getattr(self, name), name))
         if self.min_overlap <= self.max_lag or self.min_overlap > self.window:
             raise LfgError(
                 "min_overlap",

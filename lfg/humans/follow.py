@@ -58,8 +58,7 @@ class FollowRule:
             if v is not None and not (isinstance(v, int | float) and -1.0 <= v <= 1.0):
                 raise LfgError(f"follow_rule.{name}", f"must be a cosine in [-1, 1], got {v!r}")
         for name in ("patience", "cooldown"):
-            v = getattr(self, name)
-            check_int(v, f"follow_rule.{name}", 0)
+            object.__setattr__(self, name, check_int(getattr(self, name), f"follow_rule.{name}", 0))
 
 
 class FollowState(eqx.Module):

@@ -49,8 +49,8 @@ class ModelConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "features", validate_features(self.features))
-        check_int(self.hidden, "hidden")
-        check_int(self.downsample, "downsample")
+        for name in ("hidden", "downsample"):
+            object.__setattr__(self, name, check_int(getattr(self, name), name))
 
     @property
     def n_features(self) -> int:

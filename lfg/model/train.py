@@ -111,8 +111,7 @@ class TrainConfig:
             "length_buckets": 1, "warmup_steps": 0, "hidden": 1, "downsample": 1,
         }  # fmt: skip
         for name, lo in ints.items():
-            v = getattr(self, name)
-            check_int(v, name, lo)
+            object.__setattr__(self, name, check_int(getattr(self, name), name, lo))
         if not isinstance(self.seed, int):
             raise LfgError("seed", f"must be an integer, got {self.seed!r}")
         if self.tbptt is not None and (

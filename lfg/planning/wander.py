@@ -43,7 +43,7 @@ class WanderRobot:
     every: int = 40
 
     def __post_init__(self) -> None:
-        check_int(self.every, "every")
+        object.__setattr__(self, "every", check_int(self.every, "every"))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise LfgError("seed", f"must be an integer, got {self.seed!r}")
 

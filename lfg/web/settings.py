@@ -55,8 +55,8 @@ class TeamConfig:
     game: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_int(self.people, "people")
-        check_int(self.sim_humans, "sim_humans", 0)
+        object.__setattr__(self, "people", check_int(self.people, "people"))
+        object.__setattr__(self, "sim_humans", check_int(self.sim_humans, "sim_humans", 0))
         if self.people + self.sim_humans > 8:
             raise LfgError("people", "at most 8 humans (people + simulated) per game")
         from lfg.planning.registry import policy_names, policy_spec
