@@ -48,9 +48,9 @@ def bench_lfg(
     body_radii: the game's `body_radius` of each set of rows (None: the game's default);
     0 plays point agents, as the paper's are (no body rule, no sidestepping).
     """
+    base = GameConfig(n_humans=n_agents, n_goals=n_goals, max_steps=10**9)
     rows = []
     for radius in body_radii:
-        base = GameConfig(n_humans=n_agents, n_goals=n_goals, max_steps=10**9)
         config = base if radius is None else replace(base, body_radius=float(radius))
         rows += _bench_config(config, batch_sizes, n_steps, repeats, seed)
     return rows
