@@ -2,12 +2,17 @@
 
 `sim_regression.npz` holds, for fixed seeds, rollouts of 64 games x 300 steps made with the
 simulator as it was before its speed-up (issue 12): every action, every game's length and
-final positions, and a SHA-256 of the whole position (and leader) history. A faster step or
-human model must reproduce all of it bit for bit. On a mismatch the test says how many
+final positions, and a SHA-256 of the whole leader and capture history. A faster step or
+human model must reproduce the actions, lengths and histories exactly (integers, equal on
+every instruction set measured: AVX-512, AVX2, AVX, SSE4.2) and the final positions to
+float tolerance (the body rule's fractional moves round differently per instruction set:
+up to 3.1e-5 measured, one float32 ulp at 256). On a mismatch the test says how many
 actions differ and where the first one is.
 
-Regenerate only for an intended change of behaviour:
+Regenerate only for an intended change of behaviour (`=digests` rewrites the history
+digests alone, keeping the recorded actions, lengths and positions):
     LFG_REGEN_SIM_REFERENCE=1 python -m pytest tests/game/test_sim_regression.py
+    LFG_REGEN_SIM_REFERENCE=digests python -m pytest tests/game/test_sim_regression.py
 """
 
 from __future__ import annotations
@@ -74,7 +79,7 @@ def _rollout(name: str, seed: int) -> dict[str, np.ndarray]:
         "action": action,
         "length": np.asarray(tr.length),
         "final_pos": np.asarray(tr.final.agent_pos),
-        "digest": np.asarray(_digest(tr.agent_pos, tr.leader, tr.goal_alive, tr.final.t)),
+        "digest": np.asarray(_digest(tr.leader, tr.goal_alive, tr.final.t)),
     }
 
 
@@ -102,7 +107,14 @@ def _all() -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def reference():
-    if os.environ.get("LFG_REGEN_SIM_REFERENCE", "") not in ("", "0"):
+    regen = os.environ.get("LFG_REGEN_SIM_REFERENCE", "")
+    if regen == "digests":
+        with np.load(REFERENCE) as f:
+            kept = dict(f)
+        new = _all()
+        kept.update({k: v for k, v in new.items() if k.endswith("/digest")})
+        np.savez_compressed(REFERENCE, **kept)
+    elif regen not in ("", "0"):
         np.savez_compressed(REFERENCE, **_all())
     with np.load(REFERENCE) as f:
         return dict(f)
@@ -119,7 +131,12 @@ def _compare(prefix: str, got: dict[str, np.ndarray], reference) -> None:
                 f"at step {t}, agent {a}, game {b}: {got['action'][t, a, b]} != {want[t, a, b]}"
             )
     for k, v in got.items():
-        np.testing.assert_array_equal(v, reference[f"{prefix}/{k}"], err_msg=f"{prefix}/{k}")
+        want = reference[f"{prefix}/{k}"]
+        if k == "final_pos":
+            # Ten times the spread measured between instruction sets (module docstring).
+            np.testing.assert_allclose(v, want, rtol=0, atol=3e-4, err_msg=f"{prefix}/{k}")
+        else:
+            np.testing.assert_array_equal(v, want, err_msg=f"{prefix}/{k}")
 
 
 @pytest.mark.parametrize("name", list(_cases()))

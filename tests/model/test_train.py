@@ -123,8 +123,8 @@ def test_resume_refuses_other_run(learned, toy2):
 
 
 # Recorded from the training loop before it was restructured around `TrainingState` (the
-# refactor left every run bit-identical): (step, train_loss, val_loss, val_acc, val_acc_last)
-# per validation, and the sum of squared weights at the end.
+# refactor left every run bit-identical), on an AVX-512 CPU: (step, train_loss, val_loss,
+# val_acc, val_acc_last) per validation, and the sum of squared weights at the end.
 PINNED = {
     "whole": (
         [(30, 0.78960347, 0.91853275, 0.675, 0.75), (60, 0.22220014, 1.18401594, 0.575, 0.75)],
@@ -145,6 +145,17 @@ PINNED = {
     ),
 }
 
+# The losses depend on the CPU's instruction set (XLA picks other kernels and summation
+# orders). Spread measured over four targets (the recording's AVX-512, and AVX2, AVX and
+# SSE4.2 via XLA_FLAGS=--xla_cpu_max_isa=..., jax 0.10.2; docs/testing.md):
+#   whole: loss 2.6e-5 at step 30, 6.1e-3 at step 60 (60 steps at lr 1e-2 amplify it);
+#          squared norm 2.2e-4 relative;
+#   tbptt, curve: at most 2.6e-6, squared norm 3.5e-7 relative.
+# Each tolerance is about ten times its spread; accuracies (counts of games) were equal on
+# all four and stay exact.
+LOSS_ATOL = {"whole": (3e-4, 0.05), "tbptt": (3e-5,), "curve": (3e-5,)}
+SQ_RTOL = {"whole": 3e-3, "tbptt": 1e-5, "curve": 1e-5}
+
 
 def _check_pinned(res, name):
     rows, sq = PINNED[name]
@@ -153,13 +164,18 @@ def _check_pinned(res, name):
         for r in res.history
     ]
     assert [g[0] for g in got] == [r[0] for r in rows]
-    np.testing.assert_allclose(np.array(got)[:, 1:], np.array(rows)[:, 1:], rtol=0, atol=1e-6)
-    assert _sq_norm(res.model) == pytest.approx(sq, rel=1e-6)
+    atols = LOSS_ATOL[name]
+    for i, (g, r) in enumerate(zip(got, rows, strict=True)):
+        atol = atols[min(i, len(atols) - 1)]
+        np.testing.assert_allclose(g[1:3], r[1:3], rtol=0, atol=atol, err_msg=f"{name} {g[0]}")
+        assert g[3:] == r[3:], f"{name} step {g[0]}: accuracies {g[3:]} != {r[3:]}"
+    assert _sq_norm(res.model) == pytest.approx(sq, rel=SQ_RTOL[name])
 
 
 def test_pinned_results(learned, tbptt_run, toy2, tmp_path):
-    """Seeded tiny runs give the recorded losses and metrics (whole games, truncated
-    BPTT, and a 20-step loss curve whose training loss is that of steps 5, 10, 15, 20)."""
+    """Seeded tiny runs give the recorded losses and metrics on any x86-64 CPU, within
+    the measured spread between instruction sets (whole games, truncated BPTT, and a
+    20-step loss curve whose training loss is that of steps 5, 10, 15, 20)."""
     _check_pinned(learned[1], "whole")
     _check_pinned(tbptt_run[1], "tbptt")
     cfg = TrainConfig(steps=20, lr=1e-2, **{**TINY, "val_every": 5})

@@ -92,8 +92,10 @@ def test_planner_decides_as_recorded(model, kind):
     got = play_all(model, kind)
     for key, x in got.items():
         if key.endswith("values"):
-            # Float tolerance for a different summation order; none was needed when recorded.
-            np.testing.assert_allclose(x, want[key], rtol=0, atol=1e-6, err_msg=key)
+            # Recorded on AVX-512; other instruction sets sum in other orders (up to 2.1e-6
+            # measured under AVX2 and SSE4.2, docs/testing.md): ten times that. The decisions
+            # taken on these values were equal on every instruction set, and stay exact.
+            np.testing.assert_allclose(x, want[key], rtol=0, atol=2e-5, err_msg=key)
         else:
             np.testing.assert_array_equal(x, want[key], err_msg=key)
     # The recording is not degenerate: actions vary and some decisions are not chases.
