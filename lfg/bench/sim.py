@@ -13,21 +13,21 @@ import jax
 import numpy as np
 
 from lfg.game.config import GameConfig
-from lfg.game.core import reset_batch, step
+from lfg.game.core import reset_batch
+from lfg.game.team import team_step
 from lfg.humans.assigned import AssignedLeaderHumans, AssignedState
 from lfg.humans.leaders import sample_leaders
 
 
 @partial(jax.jit, static_argnums=(3, 4, 5))
 def _run(key, state, hstate, humans, config, n_steps):
-    # The humans' memory is carried as in `lfg.game.rollout.play`: a bench that dropped
-    # it let XLA skip computing it, and measured a cheaper step than any rollout runs.
+    # The team step of every rollout, memory carried: a bench that dropped the humans'
+    # memory let XLA skip computing it, and measured a cheaper step than any rollout runs.
     def one(carry, _):
         state, hstate, key = carry
-        key, k, _ = jax.random.split(key, 3)  # as `play` splits it: the same games
-        acts, hstate = humans.act(k, hstate, state, config)
+        ts = team_step(key, state, hstate, None, humans, None, config)
         live = (~state.done).sum()
-        return (step(state, acts, config), hstate, key), live
+        return (ts.state, ts.hstate, ts.key), live
 
     (state, _, _), live = jax.lax.scan(one, (state, hstate, key), None, length=n_steps)
     return state, live.sum()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -14,8 +15,17 @@ from pettingzoo import ParallelEnv
 from lfg.errors import LfgError
 from lfg.game.actions import N_ACTIONS
 from lfg.game.config import GameConfig
-from lfg.game.core import reset, step
+from lfg.game.core import reset
 from lfg.game.state import GameState
+from lfg.game.team import TeamStep, team_step
+
+
+@eqx.filter_jit
+def _team_step(key, state, hstate, humans, config, people, robot_action) -> TeamStep:
+    # The caller's actions play the people (or the robot, beside simulated humans).
+    return team_step(
+        key, state, hstate, None, humans, None, config, people=people, robot_action=robot_action
+    )
 
 
 class PursuitEvasionEnv(ParallelEnv):
@@ -58,7 +68,6 @@ class PursuitEvasionEnv(ParallelEnv):
         self._state: GameState | None = None
         self._hstate = None
         self._key = jax.random.key(0)
-        self._step = jax.jit(step, static_argnums=2)
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_space
@@ -105,11 +114,13 @@ class PursuitEvasionEnv(ParallelEnv):
                 raise LfgError("actions", f"action of {name} must be in 0..{N_ACTIONS - 1}")
             acts[self._index[name]] = int(a)
         if self.humans is not None:
-            self._key, k = jax.random.split(self._key)
-            h_acts, self._hstate = self.humans.act(k, self._hstate, self._state, c)
-            acts[: c.n_humans] = np.asarray(h_acts)
+            people, robot_action = None, jnp.asarray(acts[c.robot_index])
+        else:
+            people = jnp.asarray(acts[: c.n_humans])
+            robot_action = jnp.asarray(acts[c.robot_index]) if c.has_robot else None
         before = int(np.asarray(self._state.goal_alive).sum())
-        self._state = self._step(self._state, jnp.asarray(acts), c)
+        ts = _team_step(self._key, self._state, self._hstate, self.humans, c, people, robot_action)
+        self._key, self._state, self._hstate = ts.key, ts.state, ts.hstate
         self._trail.append(np.asarray(self._state.agent_pos))
         captured = before - int(np.asarray(self._state.goal_alive).sum())
         done = bool(self._state.done)

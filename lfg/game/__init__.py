@@ -1,4 +1,4 @@
-"""The pursuit-evasion game: settings, immutable state, pure reset/step, whole-game play."""
+"""The pursuit-evasion game: settings, immutable state, pure reset/step, the team step, play."""
 
 from lfg.game.actions import (
     ACTION_NAMES,
@@ -15,6 +15,7 @@ from lfg.game.core import make_state, reset, reset_batch, step
 from lfg.game.rollout import Trajectory, play
 from lfg.game.state import GameState, batch_first, batch_last, index_game
 from lfg.game.task import TASK_KINDS, TaskSpec, draw_games, draw_task, free_task
+from lfg.game.team import TeamStep, team_step
 
 __all__ = [
     "ACTION_NAMES",
@@ -29,6 +30,7 @@ __all__ = [
     "GameConfig",
     "GameState",
     "TaskSpec",
+    "TeamStep",
     "Trajectory",
     "batch_first",
     "batch_last",
@@ -41,4 +43,5 @@ __all__ = [
     "reset",
     "reset_batch",
     "step",
+    "team_step",
 ]

@@ -10,9 +10,9 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
-from lfg.game.core import step
 from lfg.game.state import GameState
 from lfg.game.task import TaskSpec, free_task
+from lfg.game.team import team_step
 
 
 class Trajectory(eqx.Module):
@@ -35,12 +35,6 @@ class Trajectory(eqx.Module):
     final: GameState
 
 
-def _robot_action(robot, key, rstate, state, config):
-    if robot is None:
-        return None, rstate
-    return robot.act(key, rstate, state, config)
-
-
 @eqx.filter_jit
 def play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
     """`n_steps` steps of every game: (key, state, hstate, rstate, records), where records
@@ -49,20 +43,14 @@ def play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_
     # filter_jit: settings objects are static, a policy's arrays (model weights) are traced.
     def one(carry, _):
         state, hstate, rstate, key = carry
-        key, kh, kr = jax.random.split(key, 3)
-        acts, hstate2 = humans.act(kh, hstate, state, config)
-        lead = humans.leaders(hstate2, state, config)
-        if config.has_robot:
-            ra, rstate = _robot_action(robot, kr, rstate, state, config)
-            acts = jnp.concatenate([acts, ra[None]], axis=0)
-            lead = jnp.concatenate([lead, jnp.full((1,) + lead.shape[1:], -1, lead.dtype)])
+        ts = team_step(key, state, hstate, rstate, humans, robot, config)
         rec = (
             state.agent_pos,
-            jnp.where(state.done, -1, acts),
-            lead,
+            jnp.where(state.done, -1, ts.action),
+            ts.leader,
             state.goal_alive,
         )
-        return (step(state, acts, config), hstate2, rstate, key), rec
+        return (ts.state, ts.hstate, ts.rstate, ts.key), rec
 
     (state, hstate, rstate, key), rec = jax.lax.scan(
         one, (state, hstate, rstate, key), None, length=n_steps

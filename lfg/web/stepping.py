@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from lfg.game import step
+from lfg.game import team_step
 from lfg.game.actions import STAY
 from lfg.web.rows import TickRow
 
@@ -27,18 +27,8 @@ def _advance_jit(
 ):
     humans = eqx.combine(h_arrays, h_static) if h_static is not None else None
     robot = eqx.combine(r_arrays, r_static) if r_static is not None else None
-    key, kh, kr = jax.random.split(key, 3)
-    acts = people.astype(jnp.int32)  # (P, 1): every game is a batch of one
-    lead = jnp.zeros((0, 1), jnp.int32)
-    if humans is not None:
-        sim, hstate = humans.act(kh, hstate, state, config)
-        # The models drive every human; only the simulated slots are theirs.
-        acts = jnp.concatenate([acts, sim[n_people:].astype(jnp.int32)])
-        lead = humans.leaders(hstate, state, config)[n_people:].astype(jnp.int32)
-    if robot is not None:
-        ra, rstate = robot.act(kr, rstate, state, config)
-        acts = jnp.concatenate([acts, jnp.reshape(ra, (1, 1)).astype(jnp.int32)])
-    new = step(state, acts, config)
+    ts = team_step(key, state, hstate, rstate, humans, robot, config, people=people)
+    new, acts, lead = ts.state, ts.action, ts.leader[n_people : config.n_humans]
     # Everything the server reads back, in one float32 vector: one device->host copy per
     # tick instead of six (small ints and positions are exact in float32).
     f32 = jnp.float32
@@ -51,7 +41,7 @@ def _advance_jit(
             jnp.stack([new.done[0].astype(f32), new.first_captured[0].astype(f32)]),
         ]
     )
-    return key, new, hstate, rstate, out
+    return ts.key, new, ts.hstate, ts.rstate, out
 
 
 def advance(key, state, hstate, rstate, people, humans, robot, config, n_people):
