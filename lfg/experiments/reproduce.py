@@ -50,6 +50,7 @@ class Sizes:
     train_games: int = 15000
     table1_games: int = 200
     table1_stride: int = 5
+    table1_players: tuple[int, ...] = (3, 4, 5)  # test sets of Table I (rows of other n dropped)
     fig7_tasks: int = 10
     adversarial_games: int = 50
     cooperative_games: int = 100
@@ -489,7 +490,10 @@ def section_table1(run: Run) -> Jobs:
     humans = run.cfg.preset.to_dict()
     half = max(1, s.table1_games // 2)  # `_test_sets`: half the games with 1 goal, half 2
     calls, index = [], {}
-    for n in (3, 4, 5):
+    players = [n for n in s.table1_players if any(n in ns for _, _, ns in TABLE1_ROWS)]
+    if not players:
+        raise LfgError("table1_players", f"must include one of 3, 4, 5, got {s.table1_players}")
+    for n in players:
         names = [name for name, _, ns in TABLE1_ROWS if n in ns]
         paths = [run.model_path(name) for name in names]
         for m in (1, 2):
@@ -500,7 +504,7 @@ def section_table1(run: Run) -> Jobs:
     def finish(results: list[Any]) -> dict[str, Any]:
         rows = []
         for train_name, label, test_ns in TABLE1_ROWS:
-            for n in test_ns:
+            for n in (n for n in test_ns if n in players):
                 parts = []
                 for m in (1, 2):
                     i, names = index[(n, m)]
@@ -522,7 +526,7 @@ def section_table1(run: Run) -> Jobs:
                 )
         return {"rows": rows}
 
-    return Jobs(calls, finish, costs=[3.0 * n for n in (3, 3, 4, 4, 5, 5)])
+    return Jobs(calls, finish, costs=[3.0 * n for n in players for _ in (1, 2)])
 
 
 def _eth_ucy_dir(run: Run) -> Path | None:

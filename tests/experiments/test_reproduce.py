@@ -15,11 +15,12 @@ TINY = Sizes(
     train_games=8,
     table1_games=2,
     table1_stride=50,
+    table1_players=(4,),  # both models' rows, in 2 jobs of Table I's 6
     fig7_tasks=1,
     adversarial_games=2,
     cooperative_games=2,
-    table2_players=(3,),
-    table3_goals=(1,),
+    table2_players=(4,),
+    table3_goals=(2,),  # the 4:2 cell is in Table II and Table III: two cells in all
     table4_goals=(2,),
     real_window=20.0,
     real_max_games=1,
@@ -66,9 +67,11 @@ def test_short_reproduction_writes_every_section(tmp_path):
     ):
         assert (tmp_path / f).stat().st_size > 0, f
     saved = json.loads((tmp_path / "results.json").read_text())
-    assert saved["table1"]["rows"][0]["paper"] is not None
+    rows = saved["table1"]["rows"]
+    assert [r["train"] for r in rows] == ["2 players, simulated", "3 players, simulated"]
+    assert all(r["test"] == "4 players, simulated" and r["paper"] is not None for r in rows)
     cells = res["tables"]["cells"]
-    assert {c["kind"] for c in cells.values()} == {"adversarial", "cooperative"}
+    assert set(cells) == {"adversarial:4:2", "cooperative:4:2"}
     # Our rows are played on the same games beside the paper's, each in its own tasks.
     for c in cells.values():
         assert "LFG_plan_closest" in c["summary"]
@@ -147,20 +150,19 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
 
 
 def test_ray_backend_gives_the_local_results():
-    jobs = [
-        ("cooperative", 3, 2, 3, 7, "to_target_goal", None, 20, 80),
-        ("adversarial", 3, 2, 3, 7, "random", None, 20, 80),
-    ]
+    # One worker and two jobs of one program: each job compiles it (a job ends by clearing
+    # JAX's caches), and the results come back in the jobs' order.
+    jobs = [("cooperative", 3, 2, 2, seed, "to_target_goal", None, 20, 150) for seed in (7, 8)]
     local = LocalBackend().map(run_policy_job, jobs)
     ray = pytest.importorskip("ray")
-    backend = RayBackend(num_cpus=2)
+    backend = RayBackend(num_cpus=1)
     try:
         remote = backend.map(run_policy_job, jobs)
     finally:
         backend.close()
     assert not ray.is_initialized()
-    assert remote == local
-    assert np.asarray(local[0]["game_time"]).shape == (3,)
+    assert remote == local and local[0] != local[1]
+    assert np.asarray(local[0]["game_time"]).shape == (2,)
 
 
 def test_the_runs_own_model_is_checked_on_the_tables_and_ablations_reuse_their_rows(
@@ -259,3 +261,13 @@ def test_an_unknown_backend_is_refused_before_anything_runs(tmp_path, monkeypatc
     assert isinstance(make_backend("auto"), ProcessBackend)
     monkeypatch.setattr("os.cpu_count", lambda: 1)
     assert isinstance(make_backend("auto"), LocalBackend)
+
+
+def test_table1_players_without_a_test_set_of_the_paper_are_refused(tmp_path):
+    from lfg.errors import LfgError
+    from lfg.experiments.reproduce import Run, section_table1
+
+    sizes = replace(TINY, table1_players=(2, 6))
+    run = Run(ReproduceConfig(out=tmp_path, use_shipped_model=True, sizes_override=sizes))
+    with pytest.raises(LfgError, match="table1_players.*3, 4, 5"):
+        section_table1(run)

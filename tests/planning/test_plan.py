@@ -133,7 +133,8 @@ def test_uses_no_hidden_state():
     config, state, task, key = _setup()
     policy = make_policy("LFG_plan_closest", "adversarial", tiny_params(), **SMALL)
     rs = policy.init(key, state, config, task)
-    a0, _ = policy.act(key, rs, state, config)
+    act = eqx.filter_jit(policy.act)  # one compile for both calls (op by op is slow)
+    a0, _ = act(key, rs, state, config)
     # The game's bookkeeping that a robot does not use is randomised; the humans' own state
     # (targets, follow state, noise) is never passed to a robot policy at all.
     k1, k2 = jax.random.split(jax.random.key(7))
@@ -145,7 +146,7 @@ def test_uses_no_hidden_state():
             jax.random.randint(k2, state.first_captured.shape, -1, 2),
         ),
     )
-    a1, _ = policy.act(jax.random.key(99), rs, noisy, config)
+    a1, _ = act(jax.random.key(99), rs, noisy, config)
     np.testing.assert_array_equal(np.asarray(a0), np.asarray(a1))
 
 
@@ -181,15 +182,16 @@ def test_scoring_only_the_target_and_robot_rows_is_exact(kind):
     alive = jnp.moveaxis(state.goal_alive, -1, 0)
     goal_pos = jnp.moveaxis(state.goal_pos, -1, 0)
     graph = rs.graph
+    update = eqx.filter_jit(lambda g, p: g.update(p, goal_alive=alive))
     for i in range(5):  # some history, so that the LSTM states are not zero
-        graph = graph.update(pos + 3.0 * i, goal_alive=alive)
+        graph = update(graph, pos + 3.0 * i)
     rs = eqx.tree_at(lambda s: s.graph, rs, graph)
     target = jnp.arange(pos.shape[0], dtype=jnp.int32) % config.n_humans
-    args = (rs, fast.sequences, target, pos, alive, goal_pos, config)
+    args = (rs, fast.sequences, target, pos, alive, goal_pos)
+    values = eqx.filter_jit(lambda pol, *a: pol.sequence_values(*a, config))
     np.testing.assert_allclose(
-        np.asarray(fast.sequence_values(*args)), np.asarray(full.sequence_values(*args)),
-        atol=1e-5,
-    )  # fmt: skip
+        np.asarray(values(fast, *args)), np.asarray(values(full, *args)), atol=1e-5
+    )
 
 
 def test_defaults_decide_every_step_over_the_held_actions():

@@ -68,18 +68,22 @@ def test_planner_picks_the_action_a_brute_force_loop_picks():
     rs = pol.init(jax.random.key(0), state, c, task)
     humans = TaskHumans()
     hs = humans.init(jax.random.key(1), state, c)
+    # Jitted, as the games play them (op by op, these steps took most of the test's time).
+    human_act = eqx.filter_jit(lambda k, h, s: humans.act(k, h, s, c))
+    robot_act = eqx.filter_jit(lambda r, s: pol.act(None, r, s, c))
+    stream_step = jax.jit(streaming.step)
     for t in range(6):  # move the game on so that velocities and LSTM states are non-trivial
-        a, hs = humans.act(jax.random.key(t), hs, state, c)
-        ra, rs = pol.act(None, rs, state, c)
+        a, hs = human_act(jax.random.key(t), hs, state)
+        ra, rs = robot_act(rs, state)
         state = step(state, jnp.concatenate([a, ra[None]]), c)
     before = rs
-    action, after = pol.act(None, rs, state, c)
+    action, after = robot_act(rs, state)
     # Brute force: for each action, step the stream by hand and read w_{i, r}.
     pos = jnp.moveaxis(state.agent_pos, -1, 0)
     vel = 0.8 * before.vel + 0.2 * jnp.moveaxis(state.agent_vel, -1, 0)
     alive = jnp.moveaxis(state.goal_alive, -1, 0)
     present = jnp.ones(pos.shape[:2], bool)
-    s0, _ = streaming.step(params, before.stream, pos, present, alive)
+    s0, _ = stream_step(params, before.stream, pos, present, alive)
     d = np.linalg.norm(np.asarray(pos[:, :2] - pos[:, 2:3]), axis=-1)
     target = d.argmin(axis=1)
     future = predict_positions(pos, vel, c, 4)
@@ -87,7 +91,7 @@ def test_planner_picks_the_action_a_brute_force_loop_picks():
     for a in range(N_ACTIONS):
         s = s0
         for h in range(4):
-            s, w = streaming.step(params, s, future[h, a], present, alive)
+            s, w = stream_step(params, s, future[h, a], present, alive)
         values[a] = np.asarray(w)[np.arange(4), target, 2]
     np.testing.assert_array_equal(np.asarray(action), values.argmax(axis=0))
     assert np.ptp(values, axis=0).max() > 0  # the choice was not a tie
