@@ -856,6 +856,43 @@ def _design_jobs(run: Run, design, humans: dict[str, Any]) -> tuple[list, list[f
     return calls, costs, finish
 
 
+def _sweep_design_jobs(
+    run: Run, design, sweep: list[dict[str, Any]]
+) -> tuple[list, list[float], Any]:
+    """The jobs of a claims design under each preset of a sweep (one structure and body
+    radius): each cell job plays every preset in one program (`tasks.run_sweep_job`), the
+    edge task runs per preset. finish(results) -> the design's results per preset."""
+    from lfg.experiments import tasks
+    from lfg.experiments.claims import collect, design_runs, run_edge_job, verdicts
+
+    path = run.model_path("3p")
+    runs, keys = design_runs(design)
+    jobs, members = tasks.group_runs(runs, path, run.cfg.horizon, run.cfg.sizes.max_steps, None)
+    edges = [
+        (path, design.edge_tasks, design.seed, run.cfg.sizes.max_steps, h, run.cfg.horizon,
+         design.edge_rows)
+        for h in sweep
+    ]  # fmt: skip
+    # The sweep replaces the jobs' one preset (their last argument).
+    calls = [(tasks.run_sweep_job, (*j[:-1], sweep)) for j in jobs]
+    calls += [(run_edge_job, e) for e in edges]
+    _, job_costs, _ = _cell_jobs(run, runs, sweep[0])
+    # Rough: a sweep job compiles once and plays P presets' games.
+    costs = [c * (0.5 + 0.5 * len(sweep)) for c in job_costs]
+    costs += [2.0 * max(1, int(e[1])) * (1 + len(e[6])) for e in edges]
+
+    def finish(results: list[Any]) -> list[dict[str, Any]]:
+        played, edge_results = results[: len(jobs)], results[len(jobs) :]
+        out = []
+        for k, edge_k in enumerate(edge_results):
+            point = collect(keys, tasks.ungroup(members, [r[k] for r in played]), edge_k)
+            point["verdicts"] = verdicts(point)
+            out.append(point)
+        return out
+
+    return calls, costs, finish
+
+
 def _joined(parts: list[tuple[list, list[float], Any]], combine) -> Jobs:
     """One `Jobs` of several (calls, costs, finish) parts: combine(list of part results)."""
     calls, costs, bounds = [], [], []
@@ -923,17 +960,23 @@ def _claims_from_tables(run: Run) -> dict[str, Any]:
 
 
 def section_sensitivity(run: Run) -> Jobs:
-    """The claims design along a sweep of each chosen or fitted human setting."""
+    """The claims design along a sweep of each chosen or fitted human setting.
+
+    The points that share the default's structure (only a number differs, the body
+    radius too) are played as one sweep, each cell's policies compiled once for all of
+    them (`_sweep_design_jobs`); a point of another game (body radius) on its own."""
     from dataclasses import asdict
 
     from lfg.experiments.claims import SWEEPS, get_setting, with_setting
     from lfg.experiments.figures import plot_sensitivity
+    from lfg.game.params import structure
+    from lfg.humans.presets import from_dict
 
     design = _design(run)
     base = run.cfg.preset.to_dict()
-    # Part 0 is the default; a sweep point at the default reuses it.
-    parts = [_design_jobs(run, design, base)]
-    points: list[tuple[str, Any, float, int]] = []  # (sweep, its default, value, part)
+    # Point 0 is the default; a sweep point at the default reuses it.
+    presets = [base]
+    points: list[tuple[str, Any, float, int]] = []  # (sweep, its default, value, preset)
     wanted = run.cfg.sizes.sweeps
     for sw in SWEEPS:
         if wanted is not None and sw.name not in wanted:
@@ -943,14 +986,28 @@ def section_sensitivity(run: Run) -> Jobs:
             if default is not None and np.isclose(v, default):
                 points.append((sw.name, default, v, 0))
             else:
-                points.append((sw.name, default, v, len(parts)))
-                parts.append(_design_jobs(run, design, with_setting(base, sw.name, v)))
+                points.append((sw.name, default, v, len(presets)))
+                presets.append(with_setting(base, sw.name, v))
+    groups: dict[Any, list[int]] = {}  # one program's presets, by structure and game
+    for i, h in enumerate(presets):
+        p = from_dict(h)
+        groups.setdefault((structure(p.humans), p.body_radius), []).append(i)
+    order = [i for idx in groups.values() for i in idx]
+    parts = []
+    for idx in groups.values():
+        if len(idx) == 1:
+            calls, costs, fin = _design_jobs(run, design, presets[idx[0]])
+            parts.append((calls, costs, lambda r, fin=fin: [fin(r)]))
+        else:
+            parts.append(_sweep_design_jobs(run, design, [presets[i] for i in idx]))
 
-    def combine(results: list[dict[str, Any]]) -> dict[str, Any]:
+    def combine(part_results: list[list[dict[str, Any]]]) -> dict[str, Any]:
+        flat = [r for rs in part_results for r in rs]
+        results = {i: r for i, r in zip(order, flat, strict=True)}
         sweeps: dict[str, dict[str, Any]] = {}
-        for name, default, v, part in points:
+        for name, default, v, i in points:
             sw = sweeps.setdefault(name, {"name": name, "default": default, "points": []})
-            sw["points"].append({"value": v, "default": part == 0, **results[part]})
+            sw["points"].append({"value": v, "default": i == 0, **results[i]})
         out = {"design": asdict(design), "sweeps": list(sweeps.values())}
         plot_sensitivity(out, run.out / "sensitivity.png")
         return out

@@ -14,7 +14,8 @@ import numpy as np
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.lanes import LANES, lane_period, play_lanes
-from lfg.game.rollout import Trajectory, play
+from lfg.game.params import stack_settings
+from lfg.game.rollout import Trajectory, play, play_sweep
 from lfg.game.task import TaskSpec, draw_games
 from lfg.humans.presets import HumanPreset, from_dict, load_humans
 
@@ -106,6 +107,39 @@ def run_cell(
     return out
 
 
+def run_cell_sweep(
+    cell: CellSpec, policies: dict[str, Any], presets: list[HumanPreset]
+) -> list[dict[str, PolicyOutcome]]:
+    """Every policy on the same games of `cell` under each preset of a sweep, each policy
+    in one compiled program for all presets (`lfg.game.rollout.play_sweep`).
+
+    presets: human models of one structure (only their numbers differ) and one body
+    radius. Returns, per preset in order, what `run_cell` returns without lanes.
+    """
+    if not policies:
+        raise LfgError("policies", "give at least one policy")
+    if not presets:
+        raise LfgError("humans", "a sweep needs at least one preset")
+    configs = {p.game(cell.config()) for p in presets}
+    if len(configs) != 1:
+        radii = sorted({c.body_radius for c in configs})
+        raise LfgError("body_radius", f"a sweep's presets play one game; got radii {radii}")
+    (config,) = configs
+    stack = stack_settings([p.humans for p in presets])
+    state, task, k_play = initial_conditions(cell)
+    out: list[dict[str, PolicyOutcome]] = [{} for _ in presets]
+    for name, policy in policies.items():
+        final = play_sweep(k_play, state, config, stack, policy, task=task)
+        captured = np.asarray(final.first_captured)
+        for k in range(len(presets)):
+            out[k][name] = PolicyOutcome(
+                game_time=np.asarray(final.t[k]),
+                success=(captured[k] == np.asarray(task.optimal_goal)) & (captured[k] >= 0),
+                captured=captured[k],
+            )
+    return out
+
+
 @lru_cache(maxsize=4)
 def _load(model_path: str) -> Any:
     from lfg.model.checkpoint import load_model
@@ -180,14 +214,39 @@ def run_cell_job(
     # A job's compiled functions are not reused by the next one (other shapes or settings):
     # free them, or a long run's many compilations exhaust the process's memory maps.
     jax.clear_caches()
-    return [
-        {
-            "game_time": o.game_time.tolist(),
-            "success": o.success.tolist(),
-            "captured": o.captured.tolist(),
-        }
-        for o in outs.values()
-    ]
+    return [_lists(o) for o in outs.values()]
+
+
+def run_sweep_job(
+    kind: str,
+    n_players: int,
+    n_goals: int,
+    n_games: int,
+    seed: int,
+    policies: list[tuple[str, dict[str, Any] | None]],
+    model_path: str | None,
+    horizon: int,
+    max_steps: int,
+    sweep: list[dict[str, Any]],
+) -> list[list[dict[str, list]]]:
+    """`run_cell_job` under each preset of a sweep (`HumanPreset.to_dict()`s of one
+    structure and body radius), each policy compiled once for all of them.
+
+    Returns, per preset in order, what `run_cell_job` returns for it.
+    """
+    cell = CellSpec(kind, n_players, n_goals, n_games, seed, max_steps)
+    playable = _playable(kind, policies, model_path, horizon)
+    outs = run_cell_sweep(cell, dict(enumerate(playable)), [from_dict(h) for h in sweep])
+    jax.clear_caches()  # as `run_cell_job`
+    return [[_lists(o) for o in out.values()] for out in outs]
+
+
+def _lists(o: PolicyOutcome) -> dict[str, list]:
+    return {
+        "game_time": o.game_time.tolist(),
+        "success": o.success.tolist(),
+        "captured": o.captured.tolist(),
+    }
 
 
 def run_policy_job(

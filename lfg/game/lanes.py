@@ -35,6 +35,7 @@ import numpy as np
 
 from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
+from lfg.game.params import traced
 from lfg.game.rollout import play_chunk, play_start
 from lfg.game.state import GameState
 from lfg.game.task import TaskSpec
@@ -159,6 +160,7 @@ def play_lanes(
     )
     axes = _batch_axes(full, probe)
 
+    params = traced(humans)  # one compiled program for every value of the humans' numbers
     n_lanes = min(lanes, g)
     lane_game = np.arange(n_lanes)
     lane = _gather(full, axes, jnp.asarray(lane_game))
@@ -167,7 +169,7 @@ def play_lanes(
     written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`
     while True:
         s, h, r = lane
-        key, s, h, r, _ = play_chunk(key, s, h, r, humans, robot, config, chunk)
+        key, s, h, r, _ = play_chunk(key, s, h, r, params, robot, config, chunk)
         lane = (s, h, r)
         done = np.asarray(s.done)
         if not (done & ~written).any():

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
+from lfg.game.params import traced
 from lfg.game.state import GameState
 from lfg.game.task import TaskSpec, free_task
 from lfg.game.team import team_step
@@ -116,12 +117,13 @@ def play(
     """
     start = play_start(key, state, config, humans, robot, hstate, rstate, task)
     key, hstate, rstate = start.key, start.hstate, start.rstate
+    params = traced(humans)  # one compiled program for every value of the humans' numbers
     recs = []
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(state.done)):
         n = min(chunk, left)
         key, state, hstate, rstate, rec = play_chunk(
-            key, state, hstate, rstate, humans, robot, config, n
+            key, state, hstate, rstate, params, robot, config, n
         )
         recs.append(rec)
         left -= n
@@ -146,3 +148,61 @@ def play(
         length=state.t + 1,
         final=state,
     )
+
+
+@eqx.filter_jit
+def _sweep_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
+    """`n_steps` team steps of every game under each of P settings (leading axes (P,) on
+    state, hstate, rstate and the humans' parameters); the key is shared by all P."""
+
+    def one_setting(state, hstate, rstate, humans):
+        def one(carry, _):
+            state, hstate, rstate, key = carry
+            ts = team_step(key, state, hstate, rstate, humans, robot, config)
+            return (ts.state, ts.hstate, ts.rstate, ts.key), None
+
+        (state, hstate, rstate, k), _ = jax.lax.scan(
+            one, (state, hstate, rstate, key), None, length=n_steps
+        )
+        return k, state, hstate, rstate
+
+    # The key depends on no setting: one key comes out, as in `play_chunk`.
+    return jax.vmap(one_setting, out_axes=(None, 0, 0, 0))(state, hstate, rstate, humans)
+
+
+def play_sweep(
+    key: jax.Array,
+    state: GameState,
+    config: GameConfig,
+    humans: Any,
+    robot: Any = None,
+    task: TaskSpec | None = None,
+    chunk: int = 100,
+) -> GameState:
+    """The final states of every game of `state` under each of P human settings of one
+    structure, in one compiled program (a sweep).
+
+    humans: settings stacked by `lfg.game.params.stack_settings` (parameters of shape
+    (P,)). Every setting plays the same games with the same keys as `play` would give it
+    (paired), so the point k of the result is `play(key, state, config, humans_k, ...).final`
+    up to the rounding of a batched program. Returns a `GameState` with a leading (P,) axis.
+    """
+    leaves = jax.tree.leaves(humans)
+    if not leaves or any(jnp.ndim(x) != 1 for x in leaves):
+        raise LfgError("humans", "play_sweep takes settings stacked by stack_settings")
+    n_points = int(leaves[0].shape[0])
+    start = play_start(key, state, config, humans, robot, task=task)
+    hstate = jax.vmap(lambda h: h.init(start.kh, state, config))(humans)
+
+    def per_point(tree: Any) -> Any:
+        return jax.tree.map(lambda x: jnp.broadcast_to(x, (n_points, *jnp.shape(x))), tree)
+
+    key, states, rstate = start.key, per_point(state), per_point(start.rstate)
+    left = config.max_steps - int(jnp.min(state.t))
+    while left > 0 and not bool(jnp.all(states.done)):
+        n = min(chunk, left)
+        key, states, hstate, rstate = _sweep_chunk(
+            key, states, hstate, rstate, humans, robot, config, n
+        )
+        left -= n
+    return states

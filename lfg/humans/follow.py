@@ -22,11 +22,13 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
+from lfg.game.params import settings_pytree
 from lfg.game.state import GameState
 
 NONE = -1
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class FollowRule:
     """Settings of the follow rule (distances in units, speeds in units per step).

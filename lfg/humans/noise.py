@@ -10,11 +10,13 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError
 from lfg.game.actions import N_ACTIONS
+from lfg.game.params import settings_pytree
 from lfg.humans.potential import FieldConfig, action_scores, greedy_action
 
 NOISE_KINDS = ("none", "epsilon", "boltzmann")
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class NoiseConfig:
     """How simulated humans deviate from the field's best action.

@@ -29,11 +29,13 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError
 from lfg.game.actions import DOWN, LEFT, RIGHT, STAY, UP
+from lfg.game.params import settings_pytree
 
 REPULSIONS = ("squared", "linear")
 _TINY = 1e-6
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class FieldConfig:
     """Potential-field constants (the paper gives their roles, not their values).

@@ -14,6 +14,7 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
+from lfg.game.params import is_zero, settings_pytree
 from lfg.game.state import GameState
 
 _INF = 1e9
@@ -66,6 +67,7 @@ class TargetRule(Protocol):
         ...
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class FixedTarget:
     """A target drawn uniformly at reset and kept (no influence at all)."""
@@ -78,6 +80,7 @@ class FixedTarget:
         return target
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class NearestTarget:
     """The nearest live goal, switched only when another is nearer by `hysteresis` units.
@@ -97,6 +100,7 @@ class NearestTarget:
         return switch_with_hysteresis(target, goal_distances(state, config), self.hysteresis)
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class SocialTarget:
     """Nearest goal, discounted by where nearby agents (the robot too) are heading.
@@ -161,7 +165,8 @@ class SocialTarget:
         dc = centre[:, None] - state.goal_pos[None]
         crowd = jnp.sqrt(dc[:, :, 0] ** 2 + dc[:, :, 1] ** 2)
         cost = dist + self.crowd * crowd - self.weight * social
-        if leader is not None and self.leader_weight > 0:
+        # A traced weight is never known to be 0: the term is then computed, times 0.
+        if leader is not None and not is_zero(self.leader_weight):
             lead_vote = jnp.zeros_like(cost)
             for j in range(a):
                 lead_vote = jnp.where((leader == j)[:, None], vote[j][None], lead_vote)

@@ -19,6 +19,7 @@ from lfg.errors import LfgError
 from lfg.game.bodies import blocked_moves
 from lfg.game.config import GameConfig
 from lfg.game.core import agent_speeds
+from lfg.game.params import settings_pytree
 from lfg.game.state import GameState
 from lfg.humans.avoid import avoid_bodies
 from lfg.humans.fields import gather_cols, obstacle_weights, one_hot_cols
@@ -42,6 +43,7 @@ class TaskState(eqx.Module):
     side: jax.Array
 
 
+@settings_pytree
 @dataclass(frozen=True)
 class TaskHumans:
     """Goal-seeking, crowd-following humans.

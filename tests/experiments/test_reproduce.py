@@ -109,6 +109,15 @@ def fake_cell_job(kind, n, m, games, seed, policies, model, k, steps, humans=Non
     ]
 
 
+SWEEP_SIZES: list[int] = []
+
+
+def fake_sweep_job(kind, n, m, games, seed, policies, model, k, steps, sweep):
+    """`run_sweep_job` made of `fake_cell_job`s (and the sizes of the sweeps it was given)."""
+    SWEEP_SIZES.append(len(sweep))
+    return [fake_cell_job(kind, n, m, games, seed, policies, model, k, steps, h) for h in sweep]
+
+
 def fake_edge_job(model, n_tasks, seed, steps, humans, k, extra=()):
     rng = np.random.default_rng(seed)
     out = {"LFG": (rng.random(n_tasks) + 1).tolist(), "random": rng.random(n_tasks).tolist()}
@@ -122,6 +131,7 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
     import lfg.experiments.tasks as tasks
 
     monkeypatch.setattr(tasks, "run_cell_job", fake_cell_job)
+    monkeypatch.setattr(tasks, "run_sweep_job", fake_sweep_job)
     monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
     sizes = replace(TINY, claims_edge_tasks=5, claims_adversarial_games=8)
     cfg = ReproduceConfig(out=tmp_path, use_shipped_model=True, sizes_override=sizes)
@@ -144,6 +154,8 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
     points = sens["sensitivity"]["sweeps"][0]["points"]
     assert [p["value"] for p in points] == [0.25, 0.5, 0.75]
     assert sum(p["default"] for p in points) == 1
+    # The default and both other points share a structure: each cell job plays all three.
+    assert SWEEP_SIZES and set(SWEEP_SIZES) == {3}
     assert "claims" in sens and (tmp_path / "sensitivity.png").stat().st_size > 0
     md = (tmp_path / "report.md").read_text()
     assert "Sensitivity of" in md and "follow_goal_share: [" in md

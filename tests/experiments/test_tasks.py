@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from lfg.errors import LfgError
@@ -70,3 +72,33 @@ def test_runs_are_grouped_by_the_family_that_shares_a_compilation():
     # Every run is answered once, in the order given.
     results = [[{"run": i} for i in idx] for idx in members]
     assert [r["run"] for r in ungroup(members, results)] == list(range(len(runs)))
+
+
+def test_a_sweep_job_plays_each_preset_as_its_own_cell_job():
+    from lfg.experiments.tasks import run_sweep_job
+    from lfg.humans.presets import load_humans
+
+    base = load_humans(None).to_dict()
+    sweep = [base, {**base, "follow_goal_share": 0.25}, {**base, "theta_goal": 0.9}]
+    names = [("random", None), ("to_one_pursuer", None)]
+    together = run_sweep_job(*CELL, names, None, 20, 200, sweep)
+    assert len(together) == 3 and all(len(r) == 2 for r in together)
+    for point, h in zip(together, sweep, strict=True):
+        alone = run_cell_job(*CELL, names, None, 20, 200, h)
+        # One batched program against one per preset: the same games but for rare
+        # near-ties of rounding (docs/testing.md).
+        for got, want in zip(point, alone, strict=True):
+            same = [a == b for a, b in zip(got["game_time"], want["game_time"], strict=True)]
+            assert sum(same) >= 3, (got, want)
+
+
+def test_a_sweep_of_other_games_is_refused():
+    from lfg.experiments.tasks import run_cell_sweep
+    from lfg.humans.presets import load_humans
+
+    base = load_humans(None)
+    other = dataclasses.replace(base, body_radius=1.5)
+    with pytest.raises(LfgError, match="body_radius"):
+        run_cell_sweep(
+            CellSpec(*CELL, 50), {"r": make_policy("random", "adversarial")}, [base, other]
+        )
