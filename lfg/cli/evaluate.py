@@ -1,5 +1,5 @@
-"""`lfg evaluate graph|real|ceiling`: leader-follower graph accuracy (Table I), real scenes,
-and how far any robot can move a task's outcome."""
+"""`lfg evaluate graph|real|ceiling|runs`: leader-follower graph accuracy (Table I), real
+scenes, how far any robot can move a task's outcome, and two reproductions compared."""
 
 from __future__ import annotations
 
@@ -63,6 +63,16 @@ def add_parser(sub) -> None:
     c.add_argument("--plot", default=None, help="write a PNG of the results here")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=run_ceiling)
+    rr = which.add_parser(
+        "runs",
+        help="two reproductions' Tables II-IV side by side",
+        description="For each table cell and policy both runs have: the old mean with its "
+        "95%% interval and the new mean, and whether the new mean lies inside.",
+    )
+    rr.add_argument("old", help="results.json of the earlier run (or its --out folder)")
+    rr.add_argument("new", help="results.json of the later run (or its --out folder)")
+    rr.add_argument("--json", action="store_true")
+    rr.set_defaults(func=run_runs)
 
 
 # The baselines of `lfg.graph.baselines.baseline_scorers` run beside the model.
@@ -191,4 +201,17 @@ def run_ceiling(args: argparse.Namespace) -> int:
         print(json.dumps(results))
     else:
         print("\n\n".join(format_ceiling(r) for r in results))
+    return 0
+
+
+def run_runs(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from lfg.experiments.compare_runs import compare_tables, format_changes, load_results
+
+    changes = compare_tables(load_results(args.old), load_results(args.new))
+    if args.json:
+        print(json.dumps([asdict(c) | {"inside": c.inside} for c in changes]))
+    else:
+        print(format_changes(changes))
     return 0

@@ -25,9 +25,8 @@ import jax.numpy as jnp
 from lfg.experiments.compile_clock import compile_seconds, seconds_since
 
 
-def _per_call(fn: Callable, *args: Any, repeats: int) -> float:
-    """Seconds per call of `eqx.filter_jit(fn)(*args)`, compiled first, best of repeats."""
-    f = eqx.filter_jit(fn)
+def _per_call(f: Callable, *args: Any, repeats: int) -> float:
+    """Seconds per call of the jitted `f(*args)`, compiled first, best of repeats."""
     jax.block_until_ready(f(*args))
     best = float("inf")
     for _ in range(repeats):
@@ -81,22 +80,24 @@ def profile_cell_job(
     config = preset.game(cell.config())
     hm = preset.humans
     state, task, key = initial_conditions(cell)
-    hstate = hm.init(key, state, config)
-    rstate = pol.init(key, state, config, task)
-    acts, _ = hm.act(key, hstate, state, config)
-    ra, _ = pol.act(key, rstate, state, config)
+    # Each part jitted once and used both to get its inputs and to time it: an eager
+    # call runs op by op, which on these models costs more than compiling them.
+    hstate = eqx.filter_jit(hm.init)(key, state, config)
+    rstate = eqx.filter_jit(pol.init)(key, state, config, task)
+    humans_act = eqx.filter_jit(lambda k, h, s: hm.act(k, h, s, config))
+    robot_act = eqx.filter_jit(lambda k, r, s: pol.act(k, r, s, config))
+    acts, _ = humans_act(key, hstate, state)
+    ra, _ = robot_act(key, rstate, state)
     all_acts = jnp.concatenate([acts, ra[None]], axis=0)
     ms = {
-        "humans": _per_call(
-            lambda k, h, s: hm.act(k, h, s, config), key, hstate, state, repeats=repeats
+        "humans": _per_call(humans_act, key, hstate, state, repeats=repeats),
+        "game": _per_call(
+            eqx.filter_jit(lambda s, a: step(s, a, config)), state, all_acts, repeats=repeats
         ),
-        "game": _per_call(lambda s, a: step(s, a, config), state, all_acts, repeats=repeats),
-        "robot": _per_call(
-            lambda k, r, s: pol.act(k, r, s, config), key, rstate, state, repeats=repeats
-        ),
+        "robot": _per_call(robot_act, key, rstate, state, repeats=repeats),
     }
     if hasattr(pol, "predict_scores"):
-        ms.update(_planner_parts(pol, key, rstate, state, config, repeats))
+        ms.update(_planner_parts(pol, key, rstate, state, config, repeats, robot_act))
     per_step = {k: 1e3 * v for k, v in ms.items()}
     parts = per_step["humans"] + per_step["game"] + per_step["robot"]
     return {
@@ -116,7 +117,13 @@ def profile_cell_job(
 
 
 def _planner_parts(
-    pol: Any, key: jax.Array, rs: Any, state: Any, config: Any, repeats: int
+    pol: Any,
+    key: jax.Array,
+    rs: Any,
+    state: Any,
+    config: Any,
+    repeats: int,
+    robot_act: Callable,
 ) -> dict[str, float]:
     """Seconds per decision of an LFG planner's parts (see the module docstring)."""
     from lfg.model import streaming
@@ -127,14 +134,15 @@ def _planner_parts(
     present = jnp.ones(pos.shape[:2], bool)
     graph = rs.graph
     model_game = _per_call(
-        lambda g, p: streaming.step(g.params, g.stream, p, present, alive)[1],
+        eqx.filter_jit(lambda g, p: streaming.step(g.params, g.stream, p, present, alive)[1]),
         graph,
         pos,
         repeats=repeats,
     )
-    update = _per_call(lambda g, p: g.update(p, goal_alive=alive).w, graph, pos, repeats=repeats)
-    rs = eqx.tree_at(lambda r: r.graph, rs, graph.update(pos, goal_alive=alive))
-    target = pol.choose_target(rs.graph, pos, config, rs.task)
+    graph_update = eqx.filter_jit(lambda g, p: g.update(p, goal_alive=alive))
+    update = _per_call(graph_update, graph, pos, repeats=repeats)
+    rs = eqx.tree_at(lambda r: r.graph, rs, graph_update(graph, pos))
+    target = eqx.filter_jit(pol.choose_target)(rs.graph, pos, config, rs.task)
 
     def values(r: Any, p: jax.Array) -> jax.Array:
         if hasattr(pol, "action_values"):  # what the planner runs (row-restricted)
@@ -142,8 +150,8 @@ def _planner_parts(
         w = pol.predict_scores(r, p, alive, config)  # the planner before issue 12
         return pol.objective(w, jnp.broadcast_to(target, w.shape[:2]), r.task, config)
 
-    predict = _per_call(values, rs, pos, repeats=repeats)
-    robot = _per_call(lambda r, s: pol.act(key, r, s, config)[0], rs, state, repeats=repeats)
+    predict = _per_call(eqx.filter_jit(values), rs, pos, repeats=repeats)
+    robot = _per_call(robot_act, key, rs, state, repeats=repeats)
     return {
         "model_game": model_game,
         "graph": max(update - model_game, 0.0),

@@ -1,4 +1,5 @@
-"""The pursuit-evasion game: settings, immutable state, pure reset/step, the team step, play."""
+"""The pursuit-evasion game: settings, immutable state, pure reset/step, the team step, play;
+settings as traced parameters."""
 
 from lfg.game.actions import (
     ACTION_NAMES,
@@ -12,7 +13,8 @@ from lfg.game.actions import (
 )
 from lfg.game.config import GameConfig
 from lfg.game.core import make_state, reset, reset_batch, step
-from lfg.game.rollout import Trajectory, play
+from lfg.game.params import settings_pytree, stack_settings, traced
+from lfg.game.rollout import Trajectory, play, play_sweep
 from lfg.game.state import GameState, batch_first, batch_last, index_game
 from lfg.game.task import TASK_KINDS, TaskSpec, draw_games, draw_task, free_task
 from lfg.game.team import TeamStep, team_step
@@ -40,8 +42,12 @@ __all__ = [
     "index_game",
     "make_state",
     "play",
+    "play_sweep",
     "reset",
     "reset_batch",
+    "settings_pytree",
+    "stack_settings",
     "step",
     "team_step",
+    "traced",
 ]

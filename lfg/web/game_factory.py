@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from lfg.errors import LfgError
-from lfg.game import GameConfig, reset
+from lfg.game import GameConfig, reset, traced
 from lfg.game.task import draw_task
 from lfg.humans import AssignedLeaderHumans, AssignedState
 from lfg.planning.task import TaskSpec
@@ -80,6 +80,8 @@ def new_game(team: TeamConfig, seed: int, humans_leader: np.ndarray) -> NewGame:
             hstate = humans.init(kh, state, config)
     if robot is not None:
         rstate = robot.init(kr, state, config, task)
+    # The humans' numbers traced: presets of one structure share one compiled step.
+    humans = traced(humans)
     jax.block_until_ready(
         advance(
             key,

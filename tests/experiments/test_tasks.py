@@ -79,10 +79,11 @@ def test_a_sweep_job_plays_each_preset_as_its_own_cell_job():
     from lfg.humans.presets import load_humans
 
     base = load_humans(None).to_dict()
-    sweep = [base, {**base, "follow_goal_share": 0.25}, {**base, "theta_goal": 0.9}]
+    sweep = [base, {**base, "follow_goal_share": 0.25, "theta_goal": 0.9}]
     names = [("random", None), ("to_one_pursuer", None)]
     together = run_sweep_job(*CELL, names, None, 20, 200, sweep)
-    assert len(together) == 3 and all(len(r) == 2 for r in together)
+    assert len(together) == 2 and all(len(r) == 2 for r in together)
+    assert together[0] != together[1]  # the presets play differently
     for point, h in zip(together, sweep, strict=True):
         alone = run_cell_job(*CELL, names, None, 20, 200, h)
         # One batched program against one per preset: the same games but for rare
