@@ -800,6 +800,23 @@ def _design(run: Run):
     )
 
 
+def _job_costs(jobs: list[tuple]) -> list[float]:
+    """Rough costs of `tasks.group_runs` jobs, for the order a pool takes them in."""
+    from lfg.planning.registry import policy_spec
+
+    costs = []
+    for _kind, n, _m, games, _seed, pols, *_ in jobs:
+        planners = sum(policy_spec(p).needs_model for p, _ in pols)
+        # Measured: a planner's game costs about 10x a baseline's; both pay a compile.
+        costs.append(8.0 + 0.02 * games * n * planners if planners else 3.0 + 0.001 * games)
+    return costs
+
+
+def _edge_cost(args: tuple) -> float:
+    """Rough cost of an edge job: (model, tasks, seed, steps, humans, k, extra rows)."""
+    return 2.0 * max(1, int(args[1])) * (1 + len(args[6]))
+
+
 def _cell_jobs(
     run: Run, runs: list[tuple], humans: dict[str, Any], extra: list[tuple] = ()
 ) -> tuple[list[tuple], list[float], Any]:
@@ -809,19 +826,12 @@ def _cell_jobs(
     Returns the calls, their rough costs, and `split`: the calls' results -> (the runs'
     results in order, the extra jobs' results)."""
     from lfg.experiments import tasks
-    from lfg.planning.registry import policy_spec
 
     jobs, members = tasks.group_runs(
         runs, run.model_path("3p"), run.cfg.horizon, run.cfg.sizes.max_steps, humans
     )
     calls = [(tasks.run_cell_job, j) for j in jobs] + list(extra)
-    costs = []
-    for _kind, n, _m, games, _seed, pols, *_ in jobs:
-        planners = sum(policy_spec(p).needs_model for p, _ in pols)
-        # Measured: a planner's game costs about 10x a baseline's; both pay a compile.
-        costs.append(8.0 + 0.02 * games * n * planners if planners else 3.0 + 0.001 * games)
-    # An edge job: (model, tasks, seed, steps, humans, k, extra rows).
-    costs += [2.0 * max(1, int(args[1])) * (1 + len(args[6])) for _, args in extra]
+    costs = _job_costs(jobs) + [_edge_cost(args) for _, args in extra]
 
     def split(results: list[Any]) -> tuple[list[dict], list[Any]]:
         return tasks.ungroup(members, results[: len(jobs)]), results[len(jobs) :]
@@ -876,10 +886,9 @@ def _sweep_design_jobs(
     # The sweep replaces the jobs' one preset (their last argument).
     calls = [(tasks.run_sweep_job, (*j[:-1], sweep)) for j in jobs]
     calls += [(run_edge_job, e) for e in edges]
-    _, job_costs, _ = _cell_jobs(run, runs, sweep[0])
     # Rough: a sweep job compiles once and plays P presets' games.
-    costs = [c * (0.5 + 0.5 * len(sweep)) for c in job_costs]
-    costs += [2.0 * max(1, int(e[1])) * (1 + len(e[6])) for e in edges]
+    costs = [c * (0.5 + 0.5 * len(sweep)) for c in _job_costs(jobs)]
+    costs += [_edge_cost(e) for e in edges]
 
     def finish(results: list[Any]) -> list[dict[str, Any]]:
         played, edge_results = results[: len(jobs)], results[len(jobs) :]
