@@ -40,7 +40,7 @@ from lfg.web import db as dbm
 from lfg.web.clock import TickStats, run_clock
 from lfg.web.conn import SEND_QUEUE, Conn
 from lfg.web.game_factory import GameFactory, check_team, make_task
-from lfg.web.live import live_summary, watch
+from lfg.web.live import live_summary, warm_live_graph, watch
 from lfg.web.live_game import LiveGame, end_message
 from lfg.web.lobby import Lobby, Waiter
 from lfg.web.matchmaking import Matchmaker, assign_leaders, draw_slots, seat, seat_team, unseat
@@ -85,6 +85,7 @@ class Engine:
         self.server_id = settings.server_id or secrets.token_hex(8)
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="lfg-db")
         self.factory = GameFactory()
+        self._live_warm: dict[tuple, asyncio.Future] = {}
         self.matchmaker = Matchmaker(settings, self._start_game, self._record_lobby_timeout)
         self.games: dict[int, LiveGame] = {}
         self.teams: dict[str, TeamConfig] = {}
@@ -148,8 +149,15 @@ class Engine:
         self._pool.shutdown(wait=True)
 
     async def warm(self, team: TeamConfig) -> None:
-        """Compile reset and step of a team once, in a thread (never on the clock)."""
+        """Compile reset and step of a team once, in a thread (never on the clock); with
+        `warm_live_view`, also the live view's graph of games of its shape."""
         await self.factory.warm(team)
+        if self.s.warm_live_view:
+            shape = (team.model, team.n_goals, team.n_humans + int(team.robot is not None))
+            if shape not in self._live_warm:
+                loop = asyncio.get_running_loop()
+                self._live_warm[shape] = loop.run_in_executor(None, warm_live_graph, *shape)
+            await self._live_warm[shape]
 
     async def _heartbeat(self) -> None:
         """Mark this server alive; with several servers, also end the games of dead ones."""

@@ -103,6 +103,12 @@ async def watch(g: LiveGame) -> dict[str, Any]:
     }
 
 
+def warm_live_graph(model: str, n_goals: int, n_agents: int) -> None:
+    """Compile the live graph's update for games of this shape (the compile is shared)."""
+    graph = LiveGraph(model, np.zeros((n_goals, 2), np.float32), n_agents)
+    graph.update(np.zeros((n_agents, 2), np.float32), np.ones(n_goals, bool))
+
+
 def _start_graph(model: str, goals: list, pos: list, g: LiveGame) -> LiveGraph:
     """A game's live graph, its update compiled (off the clock) on the current positions."""
     graph = LiveGraph(model, goals, len(pos))

@@ -158,6 +158,9 @@ class Settings:
         models: leadership-model checkpoints offered on the replay page.
         heartbeat_s: how often this server marks itself alive in the database.
         server_id: this process's id in the database ("" = random).
+        warm_live_view: also compile the live view's leader-follower graph for each team
+            before its first game, so a researcher who watches sees arrows at once (a game
+            shorter than that compile would otherwise end before its first graph).
     """
 
     db_url: str = "sqlite:///lfg.sqlite"
@@ -181,6 +184,7 @@ class Settings:
     models: tuple[str, ...] = ()
     heartbeat_s: float = 5.0
     server_id: str = ""
+    warm_live_view: bool = True
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.tick_rate <= 120.0:

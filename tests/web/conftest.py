@@ -62,6 +62,9 @@ def fast_settings(tmp_path, **kw) -> Settings:
         grace_s=5.0,
         joins_per_s=1000.0,
         join_burst=1000,
+        # Compiling the live view's graph costs seconds per team shape; only the tests that
+        # watch a game live turn it on.
+        warm_live_view=False,
     )
     base.update(kw)
     return Settings(**base)

@@ -99,7 +99,9 @@ def test_three_people_and_the_lfg_robot_play_the_adversarial_task_watched_live(t
     team = TeamConfig(
         people=3, robot="LFG_influential_pursuer", robot_task="adversarial", max_steps=steps
     )
-    s = fast_settings(tmp_path, team=team, countdown_s=1.0)
+    # The live view's graph is compiled before the game starts: a 90-step game at 20 ticks a
+    # second may otherwise end before a slow machine has compiled it.
+    s = fast_settings(tmp_path, team=team, countdown_s=1.0, warm_live_view=True)
     with running_server(s) as base, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
         try:

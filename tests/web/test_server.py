@@ -317,7 +317,7 @@ def test_people_play_the_adversarial_task_with_the_lfg_robot(tmp_path):
     team = TeamConfig(
         people=2, robot="LFG_influential_pursuer", robot_task="adversarial", max_steps=60
     )
-    s = fast_settings(tmp_path, team=team)
+    s = fast_settings(tmp_path, team=team, warm_live_view=True)
     with running_server(s) as base:
         (a, b), seen = run(_watch_while_playing(base, 2))
         with admin_client(base) as http:
