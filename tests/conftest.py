@@ -8,10 +8,48 @@ import pytest
 sys.path.insert(0, os.path.dirname(__file__))
 
 
+# LFG_TEST_COMPILE_CACHE=0: no shared compile cache, every process compiles cold.
+SHARED_CACHE = "LFG_TEST_COMPILE_CACHE"
+
+
 @pytest.fixture(scope="session", autouse=True)
-def _compile_cache_in_a_temporary_folder(tmp_path_factory):
-    """`lfg reproduce`'s default compile cache lives in a temporary folder, not ~/.cache."""
-    os.environ["LFG_COMPILE_CACHE"] = str(tmp_path_factory.mktemp("xla"))
+def _one_compile_cache_for_the_run(tmp_path_factory):
+    """One persistent compile cache for the whole run, in a temporary folder (new each
+    run, so every run starts cold; `lfg reproduce`'s default cache too, not ~/.cache).
+
+    Both xdist workers, every job (a job ends by clearing JAX's caches) and every process
+    a test starts (CLI, Ray, process backends) read back a program compiled before instead
+    of compiling it again. A hit returns the program a fresh compile would
+    (tests/experiments/test_same_numbers.py), so no result depends on it.
+    """
+    base = tmp_path_factory.getbasetemp()
+    path = (base.parent if "PYTEST_XDIST_WORKER" in os.environ else base) / "xla"
+    os.environ["LFG_COMPILE_CACHE"] = str(path)
+    if os.environ.get(SHARED_CACHE, "1") != "0":
+        from lfg.experiments.compile_cache import enable_compile_cache
+
+        enable_compile_cache(path)
+
+
+@pytest.fixture
+def cold_compiles(monkeypatch):
+    """For a test that measures compiling: the shared compile cache is off in the test
+    (and in processes it starts), so what it compiles does not depend on what ran before."""
+    import jax
+    from jax.experimental.compilation_cache import compilation_cache
+
+    from lfg.experiments.compile_cache import cache_env
+
+    for k in cache_env(Path(".")):
+        monkeypatch.delenv(k, raising=False)
+    before = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", None)
+    compilation_cache.reset_cache()
+    try:
+        yield
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)
+        compilation_cache.reset_cache()
 
 
 # For the tests of the hooks below (tests/test_browser_guard.py).

@@ -26,6 +26,7 @@ import numpy as np
 
 from lfg.errors import LfgError, check_int
 from lfg.experiments.stats import summarize, summarize_rate
+from lfg.game.params import is_settings, structure
 
 # lead_from_ahead's macro (`LeadMacro`) at other settings: the default is turn 0.5, 12 ahead.
 LEAD_TURNS = (0.25, 0.5, 1.0)
@@ -84,12 +85,19 @@ def influence_ceiling(
         raise LfgError("library", f"needs at least 2 robots, got {len(library)}")
     out = {}
     names = tqdm(library, desc=f"{cell.kind}:{cell.n_players}:{cell.n_goals}", disable=not progress)
+    program = None
     for name in names:  # one at a time for the bar; every robot plays the cell's same games
-        out.update(run_cell(cell, {name: library[name]}, humans=humans))
-        # Each robot compiles its own games, and XLA:CPU maps memory for every compiled
-        # program: a few hundred of them in one process exhaust the kernel's map count
-        # (vm.max_map_count, 65530 here) and compiling fails. No robot reuses another's.
-        jax.clear_caches()
+        robot = library[name]
+        # XLA:CPU maps memory for every compiled program: a few hundred in one process
+        # exhaust the kernel's map count (vm.max_map_count, 65530 here) and compiling
+        # fails. A robot with settings (`wander`) shares its structure's program with the
+        # next one of that structure; any other robot compiles its own.
+        mine = (type(robot), structure(robot)) if is_settings(robot) else name
+        if program is not None and mine != program:
+            jax.clear_caches()
+        program = mine
+        out.update(run_cell(cell, {name: robot}, humans=humans))
+    jax.clear_caches()
     coop = cell.kind == "cooperative"
     metric = "success" if coop else "game_time"
     x = {k: np.asarray(getattr(v, metric), np.float64) for k, v in out.items()}

@@ -902,6 +902,37 @@ def _sweep_design_jobs(
     return calls, costs, finish
 
 
+def _presets_design_jobs(
+    run: Run, design, presets: list[dict[str, Any]]
+) -> tuple[list, list[float], Any]:
+    """The jobs of a claims design under each of `presets`: the presets that share a
+    structure and body radius (only numbers differ) play as one sweep, each cell's
+    policies compiled once for all of them (`_sweep_design_jobs`); a preset of its own
+    structure alone. finish(results) -> the design's results per preset, in order."""
+    from lfg.game.params import structure
+    from lfg.humans.presets import from_dict
+
+    groups: dict[Any, list[int]] = {}  # one program's presets, by structure and game
+    for i, h in enumerate(presets):
+        p = from_dict(h)
+        groups.setdefault((structure(p.humans), p.body_radius), []).append(i)
+    order = [i for idx in groups.values() for i in idx]
+    parts = []
+    for idx in groups.values():
+        if len(idx) == 1:
+            calls, costs, fin = _design_jobs(run, design, presets[idx[0]])
+            parts.append((calls, costs, lambda r, fin=fin: [fin(r)]))
+        else:
+            parts.append(_sweep_design_jobs(run, design, [presets[i] for i in idx]))
+    joined = _joined(parts, lambda per_group: [r for rs in per_group for r in rs])
+
+    def finish(results: list[Any]) -> list[dict[str, Any]]:
+        by_preset = dict(zip(order, joined.finish(results), strict=True))
+        return [by_preset[i] for i in range(len(presets))]
+
+    return joined.calls, joined.costs, finish
+
+
 def _joined(parts: list[tuple[list, list[float], Any]], combine) -> Jobs:
     """One `Jobs` of several (calls, costs, finish) parts: combine(list of part results)."""
     calls, costs, bounds = [], [], []
@@ -917,7 +948,8 @@ def _joined(parts: list[tuple[list, list[float], Any]], combine) -> Jobs:
 
 
 def section_claims(run: Run) -> Jobs:
-    """Each claim of the paper about the robot, under each human-model preset."""
+    """Each claim of the paper about the robot, under each human-model preset; presets of
+    one structure play as one sweep (`_presets_design_jobs`)."""
     from dataclasses import asdict
 
     from lfg.humans.presets import load_humans
@@ -928,11 +960,13 @@ def section_claims(run: Run) -> Jobs:
         names.insert(0, run.cfg.humans)
     own = run.will_have("fig7") and _tables_kinds(run) == {"adversarial", "cooperative"}
     played = [n for n in names if not (own and n == run.cfg.humans)]
-    parts = [_design_jobs(run, design, load_humans(n).to_dict()) for n in played]
+    calls, costs, finish = _presets_design_jobs(
+        run, design, [load_humans(n).to_dict() for n in played]
+    )
 
-    def combine(results: list[dict[str, Any]]) -> dict[str, Any]:
+    def combine(results: list[Any]) -> dict[str, Any]:
         presets, sources = {}, {}
-        got = dict(zip(played, results, strict=True))
+        got = dict(zip(played, finish(results), strict=True))
         for name in names:
             if name in got:
                 presets[name], sources[name] = got[name], "design"
@@ -940,7 +974,7 @@ def section_claims(run: Run) -> Jobs:
                 presets[name], sources[name] = _claims_from_tables(run), "tables"
         return {"design": asdict(design), "presets": presets, "sources": sources}
 
-    return _joined(parts, combine)
+    return Jobs(calls, combine, costs)
 
 
 def _tables_kinds(run: Run) -> set[str]:
@@ -972,14 +1006,12 @@ def section_sensitivity(run: Run) -> Jobs:
     """The claims design along a sweep of each chosen or fitted human setting.
 
     The points that share the default's structure (only a number differs, the body
-    radius too) are played as one sweep, each cell's policies compiled once for all of
-    them (`_sweep_design_jobs`); a point of another game (body radius) on its own."""
+    radius too) are played as one sweep (`_presets_design_jobs`); a point of another game
+    (body radius) on its own."""
     from dataclasses import asdict
 
     from lfg.experiments.claims import SWEEPS, get_setting, with_setting
     from lfg.experiments.figures import plot_sensitivity
-    from lfg.game.params import structure
-    from lfg.humans.presets import from_dict
 
     design = _design(run)
     base = run.cfg.preset.to_dict()
@@ -997,22 +1029,10 @@ def section_sensitivity(run: Run) -> Jobs:
             else:
                 points.append((sw.name, default, v, len(presets)))
                 presets.append(with_setting(base, sw.name, v))
-    groups: dict[Any, list[int]] = {}  # one program's presets, by structure and game
-    for i, h in enumerate(presets):
-        p = from_dict(h)
-        groups.setdefault((structure(p.humans), p.body_radius), []).append(i)
-    order = [i for idx in groups.values() for i in idx]
-    parts = []
-    for idx in groups.values():
-        if len(idx) == 1:
-            calls, costs, fin = _design_jobs(run, design, presets[idx[0]])
-            parts.append((calls, costs, lambda r, fin=fin: [fin(r)]))
-        else:
-            parts.append(_sweep_design_jobs(run, design, [presets[i] for i in idx]))
+    calls, costs, per_preset = _presets_design_jobs(run, design, presets)
 
-    def combine(part_results: list[list[dict[str, Any]]]) -> dict[str, Any]:
-        flat = [r for rs in part_results for r in rs]
-        results = {i: r for i, r in zip(order, flat, strict=True)}
+    def combine(results_in: list[Any]) -> dict[str, Any]:
+        results = per_preset(results_in)
         sweeps: dict[str, dict[str, Any]] = {}
         for name, default, v, i in points:
             sw = sweeps.setdefault(name, {"name": name, "default": default, "points": []})
@@ -1021,7 +1041,7 @@ def section_sensitivity(run: Run) -> Jobs:
         plot_sensitivity(out, run.out / "sensitivity.png")
         return out
 
-    return _joined(parts, combine)
+    return Jobs(calls, combine, costs)
 
 
 # What the LFG policies add to the paper's planner, switched off one at a time.

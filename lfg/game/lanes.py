@@ -161,6 +161,7 @@ def play_lanes(
     axes = _batch_axes(full, probe)
 
     params = traced(humans)  # one compiled program for every value of the humans' numbers
+    robot = traced(robot)  # and of the robot's, where it has settings (`wander`)
     n_lanes = min(lanes, g)
     lane_game = np.arange(n_lanes)
     lane = _gather(full, axes, jnp.asarray(lane_game))

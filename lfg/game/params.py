@@ -42,15 +42,32 @@ def is_settings(obj: Any) -> bool:
     return type(obj) in _REGISTERED
 
 
-def settings_pytree(cls: type[T]) -> type[T]:
+def settings_pytree(cls: type[T] | None = None, *, params: tuple[str, ...] | None = None):
     """Register a frozen settings dataclass as a pytree (parameters as leaves, see above).
+
+    params: the parameter fields, when they are not exactly the ones declared `float`
+    (e.g. a seed or a period that may vary without a new program; such a field must be
+    read as an array, since `traced` makes it float32). Use as `@settings_pytree` or
+    `@settings_pytree(params=(...))`.
 
     Unflattening does not run `__post_init__`: a traced value cannot be checked in
     Python, and the settings were checked when they were made.
     """
+    if cls is None:
+        return lambda c: _register(c, params)
+    return _register(cls, params)
+
+
+def _register(cls: type[T], params: tuple[str, ...] | None) -> type[T]:
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
-    param_names = tuple(f.name for f in fields if _is_param_field(f))
-    other_names = tuple(f.name for f in fields if not _is_param_field(f))
+    if params is None:
+        param_names = tuple(f.name for f in fields if _is_param_field(f))
+    else:
+        unknown = set(params) - {f.name for f in fields}
+        if unknown:
+            raise LfgError("params", f"{sorted(unknown)} are not fields of {cls.__name__}")
+        param_names = tuple(f.name for f in fields if f.name in params)
+    other_names = tuple(f.name for f in fields if f.name not in param_names)
 
     def flatten(obj: Any) -> tuple[list[Any], tuple[Any, ...]]:
         # A None parameter (its rule off) is an empty subtree: structure, not a leaf.
@@ -89,8 +106,11 @@ def is_zero(x: Any) -> bool:
 def traced(settings: T) -> T:
     """`settings` with every parameter a float32 array: one compile per structure.
 
-    Anything that is not registered settings (another human model, None) comes back as is.
+    Anything that is not registered settings (another human model, a learned policy's
+    module, None) comes back as is.
     """
+    if not is_settings(settings):
+        return settings
     return jax.tree.map(lambda x: jnp.asarray(x, jnp.float32) if _is_number(x) else x, settings)
 
 

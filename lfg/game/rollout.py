@@ -118,6 +118,7 @@ def play(
     start = play_start(key, state, config, humans, robot, hstate, rstate, task)
     key, hstate, rstate = start.key, start.hstate, start.rstate
     params = traced(humans)  # one compiled program for every value of the humans' numbers
+    robot = traced(robot)  # and of the robot's, where it has settings (`wander`)
     recs = []
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(state.done)):

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 
 from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
+from lfg.game.params import settings_pytree
 from lfg.game.state import GameState
 from lfg.planning.motion import move_toward, robot_pos
 from lfg.planning.task import TaskSpec
@@ -29,6 +30,7 @@ class WaypointMemory(eqx.Module):
     aim: jax.Array
 
 
+@settings_pytree(params=("seed", "every"))
 @dataclass(frozen=True)
 class WanderRobot:
     """Heads for a random waypoint, a new one every `every` steps.
@@ -37,6 +39,9 @@ class WanderRobot:
         seed: the waypoints' seed (the same seed draws the same waypoints in every game of
             a batch position).
         every: steps between waypoints.
+
+    Both are parameters (`lfg.game.params`): traced, wanderers of any seed and period
+    share one compiled program (the influence ceiling plays hundreds of them).
     """
 
     seed: int = 0
@@ -48,7 +53,9 @@ class WanderRobot:
             raise LfgError("seed", f"must be an integer, got {self.seed!r}")
 
     def _waypoints(self, step: jax.Array, shape: tuple[int, ...], canvas: float) -> jax.Array:
-        key = jax.random.fold_in(jax.random.key(self.seed), step)
+        # Traced, the seed is a float32 holding an integer (exact below 2**24).
+        seed = jnp.asarray(self.seed).astype(jnp.uint32)
+        key = jax.random.fold_in(jax.random.key(seed), step)
         return jax.random.uniform(key, (2, *shape)) * canvas
 
     def init(self, key, state: GameState, config: GameConfig, task: TaskSpec) -> WaypointMemory:
@@ -57,7 +64,8 @@ class WanderRobot:
     def act(self, key, rstate: WaypointMemory, state: GameState, config: GameConfig):
         # Running games step in lock-step (a finished one is frozen and ignores its action),
         # so one draw keyed by the batch's step serves every game.
-        fresh = self._waypoints(state.t.max() // self.every, state.t.shape, config.canvas)
-        due = (state.t % self.every == 0) & (state.t > 0)
+        every = jnp.asarray(self.every).astype(state.t.dtype)
+        fresh = self._waypoints(state.t.max() // every, state.t.shape, config.canvas)
+        due = (state.t % every == 0) & (state.t > 0)
         aim = jnp.where(due, fresh, rstate.aim)
         return move_toward(robot_pos(state, config), aim, config.robot_speed), WaypointMemory(aim)

@@ -75,7 +75,7 @@ def _fresh_program(x):
     return float(jax.jit(lambda v: v * 3.0 + 1.0)(x))
 
 
-def test_a_job_reports_the_seconds_it_spent_compiling():
+def test_a_job_reports_the_seconds_it_spent_compiling(cold_compiles):
     out, wall, compiling = _timed(_fresh_program, (2.0,))
     assert out == 7.0
     assert 0 < compiling <= wall
@@ -150,7 +150,7 @@ def test_the_opt_level_flag_is_set_replaced_and_restored(monkeypatch, capsys):
     assert "xla_opt_level" in capsys.readouterr().err
 
 
-def test_bench_job_profiles_a_planner_job_and_refuses_bad_input(capsys):
+def test_bench_job_profiles_a_planner_job_and_refuses_bad_input(capsys, cold_compiles):
     from lfg.cli.main import main
 
     for argv, field in (

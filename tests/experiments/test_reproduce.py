@@ -41,6 +41,9 @@ def test_short_reproduction_writes_every_section(tmp_path):
         use_shipped_model=True,
         sizes_override=TINY,
         eth_ucy=ETH if ETH.is_dir() else None,
+        # Its own compile cache, empty: the run's shared one could hold every program of
+        # the tables, and their compile seconds are asserted below.
+        compile_cache=str(tmp_path / "xla"),
     )
     res = reproduce(cfg, PAPER_SECTIONS)
     md = (tmp_path / "report.md").read_text()

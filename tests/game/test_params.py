@@ -53,6 +53,32 @@ def test_traced_settings_are_float32_arrays_and_other_models_come_back_as_they_a
     assert is_zero(0.0) and is_zero(0) and not is_zero(jnp.float32(0.0)) and not is_zero(0.1)
 
 
+def test_named_parameter_fields_are_the_leaves_and_unknown_names_are_refused():
+    from dataclasses import dataclass
+
+    from lfg.game.params import settings_pytree
+
+    @settings_pytree(params=("seed",))
+    @dataclass(frozen=True)
+    class Seeded:
+        seed: int = 3
+        every: int = 10
+        gain: float = 0.5  # not named: structure here
+
+    assert jax.tree.leaves(Seeded()) == [3]
+    assert structure(Seeded(seed=4)) == structure(Seeded())
+    assert structure(Seeded(gain=0.7)) != structure(Seeded())
+    assert traced(Seeded()).seed.dtype == jnp.float32 and traced(Seeded()).every == 10
+    with pytest.raises(LfgError) as e:
+
+        @settings_pytree(params=("seed", "speed"))
+        @dataclass(frozen=True)
+        class Bad:
+            seed: int = 0
+
+    assert e.value.field == "params" and "speed" in str(e.value)
+
+
 def test_one_compile_serves_every_value_of_a_structure():
     state = reset_batch(jax.random.key(0), CFG, 4)
 

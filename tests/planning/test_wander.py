@@ -69,3 +69,25 @@ def test_act_compiles_once_for_a_batch():
     for _ in range(3):
         a, rs = jitted(rs, state)
     assert a.shape == (4,) and a.dtype == np.int32
+
+
+def test_wanderers_of_any_seed_and_period_share_one_program_and_act_as_compiled_in():
+    from lfg.game.params import structure, traced
+
+    state, task, key, _, config = _start("cooperative", 4, 9, 50)
+    robots = [WanderRobot(seed=s, every=e) for s, e in ((1, 5), (2, 5), (7, 3))]
+    assert len({structure(r) for r in robots}) == 1  # seed and period are parameters
+
+    @eqx.debug.assert_max_traces(max_traces=1)
+    def act(robot, rs, state):
+        return robot.act(key, rs, state, config)
+
+    jitted = jax.jit(act)
+    for robot in robots:
+        rs = robot.init(key, state, config, task)
+        for t in (0, 3, 5, 6, 15):
+            s = eqx.tree_at(lambda x: x.t, state, state.t + t)
+            a, out = jitted(traced(robot), rs, s)
+            a0, out0 = robot.act(key, rs, s, config)  # seed and period compiled in
+            assert np.array_equal(np.asarray(a), np.asarray(a0)), (robot, t)
+            np.testing.assert_array_equal(np.asarray(out.aim), np.asarray(out0.aim))
