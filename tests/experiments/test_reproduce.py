@@ -164,6 +164,32 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
     assert "Sensitivity of" in md and "follow_goal_share: [" in md
 
 
+def test_claims_presets_of_one_structure_play_as_one_sweep(tmp_path, monkeypatch):
+    import lfg.experiments.claims as claims
+    import lfg.experiments.tasks as tasks
+    from lfg.humans.presets import load_humans
+
+    monkeypatch.setattr(tasks, "run_cell_job", fake_cell_job)
+    monkeypatch.setattr(tasks, "run_sweep_job", fake_sweep_job)
+    monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
+    # Only a number differs from the default: one structure, one sweep of two.
+    mine = tmp_path / "mine.json"
+    h = claims.with_setting(load_humans("default").to_dict(), "follow_goal_share", 0.4)
+    mine.write_text(json.dumps(h))
+    SWEEP_SIZES.clear()
+    sizes = replace(TINY, claims_presets=("default", "v1", str(mine)))
+    cfg = ReproduceConfig(out=tmp_path / "a", use_shipped_model=True, sizes_override=sizes)
+    got = reproduce(cfg, ("claims",))["claims"]["presets"]
+    assert SWEEP_SIZES and set(SWEEP_SIZES) == {2}
+    assert got["default"]["cells"] != got[str(mine)]["cells"]  # each its own games
+    # Each preset's results are the ones it gets when played alone.
+    alone = replace(TINY, claims_presets=("default", "v1"))
+    cfg = ReproduceConfig(out=tmp_path / "b", use_shipped_model=True, sizes_override=alone)
+    ref = reproduce(cfg, ("claims",))["claims"]["presets"]
+    for name in ("default", "v1"):  # as JSON: a test of two equal games has p = NaN
+        assert json.dumps(got[name], sort_keys=True) == json.dumps(ref[name], sort_keys=True)
+
+
 def test_ray_backend_gives_the_local_results():
     # One worker and two jobs of one program: each job compiles it (a job ends by clearing
     # JAX's caches), and the results come back in the jobs' order.
