@@ -26,9 +26,15 @@ def _one_compile_cache_for_the_run(tmp_path_factory):
     path = (base.parent if "PYTEST_XDIST_WORKER" in os.environ else base) / "xla"
     os.environ["LFG_COMPILE_CACHE"] = str(path)
     if os.environ.get(SHARED_CACHE, "1") != "0":
+        import jax
+
         from lfg.experiments.compile_cache import enable_compile_cache
 
         enable_compile_cache(path)
+        # Writing a program costs about what compiling a small one does: keep the big ones.
+        secs = os.environ.get("LFG_TEST_CACHE_MIN_SECONDS", "0.5")
+        os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = secs
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", float(secs))
 
 
 @pytest.fixture
