@@ -164,7 +164,6 @@
   function watchButton(id) {
     const b = document.createElement("button");
     b.type = "button";
-    b.textContent = watched === id ? "watching" : "watch";
     b.addEventListener("click", () => {
       watch(id);
       b.textContent = "watching";
@@ -172,20 +171,45 @@
     return b;
   }
 
+  // The live list is polled every 2 s. Its rows are kept by game id and only their text
+  // changes, so a watch button is never replaced under a click (a replaced button loses
+  // the click that began on it).
   async function refreshLive() {
     const live = await api.live();
-    fill(
-      $("live-games"),
-      live.map((g) => [
+    const tbody = $("live-games");
+    const rows = new Map([...tbody.children].map((tr) => [tr.dataset.game, tr]));
+    const keep = new Set();
+    live.forEach((g, at) => {
+      const key = String(g.id);
+      keep.add(key);
+      let tr = rows.get(key);
+      if (!tr) {
+        tr = document.createElement("tr");
+        tr.dataset.game = key;
+        for (let i = 0; i < 6; i++) tr.appendChild(document.createElement("td"));
+        const td = document.createElement("td");
+        td.appendChild(watchButton(g.id));
+        tr.appendChild(td);
+      }
+      const cells = [
         g.id,
         g.study,
         g.paused ? "paused" : g.phase,
         g.t,
         g.kinds.join(", "),
         g.robot ? `${g.robot} (${g.task})` : "none",
-        watchButton(g.id),
-      ]),
-    );
+      ];
+      cells.forEach((c, i) => {
+        const text = c === null || c === undefined ? "" : String(c);
+        if (tr.children[i].textContent !== text) tr.children[i].textContent = text;
+      });
+      const b = tr.children[6].firstChild;
+      const label = watched === g.id ? "watching" : "watch";
+      if (b.textContent !== label) b.textContent = label;
+      // In the server's order; a row already in place is left where it is.
+      if (tbody.children[at] !== tr) tbody.insertBefore(tr, tbody.children[at] || null);
+    });
+    for (const [key, tr] of rows) if (!keep.has(key)) tr.remove();
   }
 
   $("refresh").addEventListener("click", refresh);
