@@ -130,3 +130,51 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
             red=True,
             bold=True,
         )
+
+
+# LFG_TEST_COMPILE_REPORT=DIR: each worker writes DIR/<worker>.jsonl, one line per test with
+# the seconds it spent tracing, lowering and compiling, by function (for trimming the suite;
+# `python tests/compile_report.py DIR` sums them).
+COMPILE_REPORT = "LFG_TEST_COMPILE_REPORT"
+_COMPILE_EVENTS = {
+    "/jax/core/compile/jaxpr_trace_duration": "trace",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+    "/jax/core/compile/backend_compile_duration": "compile",
+    "/jax/compilation_cache/cache_retrieval_time_sec": "cache_read",
+}
+_compile_seconds: dict[tuple[str, str], float] = {}
+
+
+def _count_compile(event: str, duration: float, **kw) -> None:
+    kind = _COMPILE_EVENTS.get(event)
+    if kind is not None:
+        key = (kind, str(kw.get("fun_name", "?")))
+        _compile_seconds[key] = _compile_seconds.get(key, 0.0) + duration
+
+
+if os.environ.get(COMPILE_REPORT):
+    import jax.monitoring
+
+    jax.monitoring.register_event_duration_secs_listener(_count_compile)
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(item, nextitem):
+        import json
+        import time
+
+        _compile_seconds.clear()
+        t0 = time.perf_counter()
+        yield
+        wall = time.perf_counter() - t0
+        kinds: dict[str, float] = {}
+        funs: dict[str, float] = {}
+        for (kind, fun), s in _compile_seconds.items():
+            kinds[kind] = kinds.get(kind, 0.0) + s
+            if kind == "compile":
+                funs[fun] = funs.get(fun, 0.0) + s
+        out = Path(os.environ[COMPILE_REPORT])
+        out.mkdir(parents=True, exist_ok=True)
+        worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+        row = {"test": item.nodeid, "wall": wall, **kinds, "by_fun": funs}
+        with open(out / f"{worker}.jsonl", "a") as f:
+            f.write(json.dumps(row) + "\n")

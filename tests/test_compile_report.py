@@ -1,0 +1,41 @@
+"""The suite's compile report (tests/conftest.py, tests/compile_report.py) counts what it says."""
+
+import json
+
+import compile_report
+import conftest
+import jax
+import jax.numpy as jnp
+from jax._src import monitoring
+
+
+def test_a_compile_is_counted_under_its_function_name():
+    conftest._compile_seconds.clear()
+    monitoring.register_event_duration_secs_listener(conftest._count_compile)
+    try:
+
+        def a_function_only_this_test_compiles(x):
+            return jnp.sin(x) * 3.0 + 1.0
+
+        jax.jit(a_function_only_this_test_compiles)(jnp.arange(7.0)).block_until_ready()
+    finally:
+        monitoring.unregister_event_duration_listener(conftest._count_compile)
+    got = {k: v for k, v in conftest._compile_seconds.items() if "only_this_test" in k[1]}
+    conftest._compile_seconds.clear()
+    assert {kind for kind, _ in got} >= {"trace", "lower", "compile"}
+    assert all(v > 0 for v in got.values())
+
+
+def test_the_report_sums_tests_and_ranks_functions(tmp_path, capsys):
+    rows = [
+        {"test": "a", "wall": 3.0, "compile": 2.0, "trace": 1.0, "by_fun": {"jit(f)": 2.0}},
+        {"test": "b", "wall": 5.0, "compile": 4.0, "by_fun": {"jit(f)": 1.0, "jit(g)": 3.0}},
+    ]
+    (tmp_path / "gw0.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    compile_report.main(str(tmp_path), 5)
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("2 tests; wall 8 s, trace 1 s, lower 0 s, compile 6 s")
+    tests = [line.split()[-1] for line in out if line.endswith(("  a", "  b"))]
+    assert tests == ["b", "a"]  # most compiling first
+    funs = [line.split() for line in out if "jit(" in line]
+    assert funs == [["3.0", "2", "jit(f)"], ["3.0", "1", "jit(g)"]]  # seconds, tests, name
