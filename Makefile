@@ -18,7 +18,8 @@ demo: $(STAMP)
 
 # Two pytest workers: the machines are 2-core, and a test waiting on a compile or a
 # subprocess leaves a core idle (13.3 min serial, 9.8 min with two workers, measured;
-# 21.4 min with two workers on a machine twice as slow, docs/testing.md).
+# 21.4 min with two workers on a machine twice as slow; 15 min at XLA optimisation
+# level 0, which tests/conftest.py sets, docs/testing.md).
 # --durations: the slowest tests, in every CI log, for whoever trims the suite next.
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 --durations=15

@@ -4,12 +4,37 @@ from pathlib import Path
 
 import pytest
 
+from lfg.experiments.compile_cache import with_opt_level
+
 # Tests import the NumPy reference as a plain module.
 sys.path.insert(0, os.path.dirname(__file__))
 
 
 # LFG_TEST_COMPILE_CACHE=0: no shared compile cache, every process compiles cold.
 SHARED_CACHE = "LFG_TEST_COMPILE_CACHE"
+
+# XLA's backend (LLVM) optimisation level for the whole run: XLA_FLAGS is read when a
+# process first computes, so set here it holds for both workers and every process a test
+# starts. Nearly all of the suite's time is compiling; at level 0 a program compiles about a
+# third faster and runs about 3.5 times slower, and the suite takes a quarter less time
+# with the same results (docs/testing.md). LFG_TEST_XLA_OPT_LEVEL=keep leaves XLA_FLAGS
+# alone (XLA's default, level 2); 1-3 set that level.
+OPT_LEVEL = "LFG_TEST_XLA_OPT_LEVEL"
+
+
+def _suite_opt_level(value: str) -> int | None:
+    if value == "keep":
+        return None
+    if value not in ("0", "1", "2", "3"):
+        raise pytest.UsageError(f"{OPT_LEVEL} must be one of 0, 1, 2, 3 or keep, got {value!r}")
+    return int(value)
+
+
+_flags = with_opt_level(
+    os.environ.get("XLA_FLAGS", ""), _suite_opt_level(os.environ.get(OPT_LEVEL, "0"))
+)
+if _flags:
+    os.environ["XLA_FLAGS"] = _flags
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -44,6 +44,7 @@ def test_short_reproduction_writes_every_section(tmp_path):
         # Its own compile cache, empty: the run's shared one could hold every program of
         # the tables, and their compile seconds are asserted below.
         compile_cache=str(tmp_path / "xla"),
+        xla_opt_level=None,  # the workers compile at the suite's level (tests/conftest.py)
     )
     res = reproduce(cfg, PAPER_SECTIONS)
     md = (tmp_path / "report.md").read_text()

@@ -1,11 +1,13 @@
-"""The suite's compile report (tests/conftest.py, tests/compile_report.py) counts what it says."""
+"""The suite's own settings (tests/conftest.py): XLA's optimisation level, the compile report."""
 
 import json
+import os
 
 import compile_report
 import conftest
 import jax
 import jax.numpy as jnp
+import pytest
 from jax._src import monitoring
 
 
@@ -39,3 +41,13 @@ def test_the_report_sums_tests_and_ranks_functions(tmp_path, capsys):
     assert tests == ["b", "a"]  # most compiling first
     funs = [line.split() for line in out if "jit(" in line]
     assert funs == [["3.0", "2", "jit(f)"], ["3.0", "1", "jit(g)"]]  # seconds, tests, name
+
+
+def test_the_suite_compiles_at_its_level_and_refuses_other_values(monkeypatch):
+    level = os.environ.get(conftest.OPT_LEVEL, "0")
+    flag = "--xla_backend_optimization_level"
+    if level != "keep":  # keep: XLA_FLAGS is the caller's
+        assert f"{flag}={level}" in os.environ["XLA_FLAGS"].split()
+    assert conftest._suite_opt_level("keep") is None and conftest._suite_opt_level("2") == 2
+    with pytest.raises(pytest.UsageError, match=conftest.OPT_LEVEL):
+        conftest._suite_opt_level("fast")
