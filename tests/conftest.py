@@ -3,6 +3,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from suite_tools import COMPILE_REPORT, compile_seconds, count_compile, suite_opt_level
 
 from lfg.experiments.compile_cache import with_opt_level
 
@@ -13,26 +14,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 # LFG_TEST_COMPILE_CACHE=0: no shared compile cache, every process compiles cold.
 SHARED_CACHE = "LFG_TEST_COMPILE_CACHE"
 
-# XLA's backend (LLVM) optimisation level for the whole run: XLA_FLAGS is read when a
-# process first computes, so set here it holds for both workers and every process a test
-# starts. Nearly all of the suite's time is compiling; at level 0 a program compiles about a
-# third faster and runs about 3.5 times slower, and the suite takes a quarter less time
-# with the same results (docs/testing.md). LFG_TEST_XLA_OPT_LEVEL=keep leaves XLA_FLAGS
-# alone (XLA's default, level 2); 1-3 set that level.
-OPT_LEVEL = "LFG_TEST_XLA_OPT_LEVEL"
-
-
-def _suite_opt_level(value: str) -> int | None:
-    if value == "keep":
-        return None
-    if value not in ("0", "1", "2", "3"):
-        raise pytest.UsageError(f"{OPT_LEVEL} must be one of 0, 1, 2, 3 or keep, got {value!r}")
-    return int(value)
-
-
-_flags = with_opt_level(
-    os.environ.get("XLA_FLAGS", ""), _suite_opt_level(os.environ.get(OPT_LEVEL, "0"))
-)
+# XLA's optimisation level for the whole run (suite_tools.py, docs/testing.md): set before
+# anything computes, so it holds for both workers and every process a test starts.
+_flags = with_opt_level(os.environ.get("XLA_FLAGS", ""), suite_opt_level(os.environ))
 if _flags:
     os.environ["XLA_FLAGS"] = _flags
 
@@ -160,40 +144,23 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
 # LFG_TEST_COMPILE_REPORT=DIR: each worker writes DIR/<worker>.jsonl, one line per test with
 # the seconds it spent tracing, lowering and compiling, by function (for trimming the suite;
 # `python tests/compile_report.py DIR` sums them).
-COMPILE_REPORT = "LFG_TEST_COMPILE_REPORT"
-_COMPILE_EVENTS = {
-    "/jax/core/compile/jaxpr_trace_duration": "trace",
-    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
-    "/jax/core/compile/backend_compile_duration": "compile",
-    "/jax/compilation_cache/cache_retrieval_time_sec": "cache_read",
-}
-_compile_seconds: dict[tuple[str, str], float] = {}
-
-
-def _count_compile(event: str, duration: float, **kw) -> None:
-    kind = _COMPILE_EVENTS.get(event)
-    if kind is not None:
-        key = (kind, str(kw.get("fun_name", "?")))
-        _compile_seconds[key] = _compile_seconds.get(key, 0.0) + duration
-
-
 if os.environ.get(COMPILE_REPORT):
     import jax.monitoring
 
-    jax.monitoring.register_event_duration_secs_listener(_count_compile)
+    jax.monitoring.register_event_duration_secs_listener(count_compile)
 
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_protocol(item, nextitem):
         import json
         import time
 
-        _compile_seconds.clear()
+        compile_seconds.clear()
         t0 = time.perf_counter()
         yield
         wall = time.perf_counter() - t0
         kinds: dict[str, float] = {}
         funs: dict[str, float] = {}
-        for (kind, fun), s in _compile_seconds.items():
+        for (kind, fun), s in compile_seconds.items():
             kinds[kind] = kinds.get(kind, 0.0) + s
             if kind == "compile":
                 funs[fun] = funs.get(fun, 0.0) + s

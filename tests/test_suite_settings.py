@@ -4,16 +4,16 @@ import json
 import os
 
 import compile_report
-import conftest
 import jax
 import jax.numpy as jnp
 import pytest
+import suite_tools
 from jax._src import monitoring
 
 
 def test_a_compile_is_counted_under_its_function_name():
-    conftest._compile_seconds.clear()
-    monitoring.register_event_duration_secs_listener(conftest._count_compile)
+    suite_tools.compile_seconds.clear()
+    monitoring.register_event_duration_secs_listener(suite_tools.count_compile)
     try:
 
         def a_function_only_this_test_compiles(x):
@@ -21,9 +21,9 @@ def test_a_compile_is_counted_under_its_function_name():
 
         jax.jit(a_function_only_this_test_compiles)(jnp.arange(7.0)).block_until_ready()
     finally:
-        monitoring.unregister_event_duration_listener(conftest._count_compile)
-    got = {k: v for k, v in conftest._compile_seconds.items() if "only_this_test" in k[1]}
-    conftest._compile_seconds.clear()
+        monitoring.unregister_event_duration_listener(suite_tools.count_compile)
+    got = {k: v for k, v in suite_tools.compile_seconds.items() if "only_this_test" in k[1]}
+    suite_tools.compile_seconds.clear()
     assert {kind for kind, _ in got} >= {"trace", "lower", "compile"}
     assert all(v > 0 for v in got.values())
 
@@ -44,10 +44,13 @@ def test_the_report_sums_tests_and_ranks_functions(tmp_path, capsys):
 
 
 def test_the_suite_compiles_at_its_level_and_refuses_other_values(monkeypatch):
-    level = os.environ.get(conftest.OPT_LEVEL, "0")
+    level = os.environ.get(suite_tools.OPT_LEVEL, "0")
     flag = "--xla_backend_optimization_level"
     if level != "keep":  # keep: XLA_FLAGS is the caller's
         assert f"{flag}={level}" in os.environ["XLA_FLAGS"].split()
-    assert conftest._suite_opt_level("keep") is None and conftest._suite_opt_level("2") == 2
-    with pytest.raises(pytest.UsageError, match=conftest.OPT_LEVEL):
-        conftest._suite_opt_level("fast")
+    name = suite_tools.OPT_LEVEL
+    assert suite_tools.suite_opt_level({}) == 0
+    assert suite_tools.suite_opt_level({name: "keep"}) is None
+    assert suite_tools.suite_opt_level({name: "2"}) == 2
+    with pytest.raises(pytest.UsageError, match=name):
+        suite_tools.suite_opt_level({name: "fast"})
