@@ -1,9 +1,17 @@
+import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import pytest
-from suite_tools import COMPILE_REPORT, compile_seconds, count_compile, suite_opt_level
+from suite_tools import (
+    COMPILE_REPORT,
+    compile_seconds,
+    count_compile,
+    report_row,
+    suite_opt_level,
+)
 
 from lfg.experiments.compile_cache import with_opt_level
 
@@ -151,22 +159,12 @@ if os.environ.get(COMPILE_REPORT):
 
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_protocol(item, nextitem):
-        import json
-        import time
-
         compile_seconds.clear()
         t0 = time.perf_counter()
         yield
-        wall = time.perf_counter() - t0
-        kinds: dict[str, float] = {}
-        funs: dict[str, float] = {}
-        for (kind, fun), s in compile_seconds.items():
-            kinds[kind] = kinds.get(kind, 0.0) + s
-            if kind == "compile":
-                funs[fun] = funs.get(fun, 0.0) + s
+        row = report_row(item.nodeid, time.perf_counter() - t0)
         out = Path(os.environ[COMPILE_REPORT])
         out.mkdir(parents=True, exist_ok=True)
         worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
-        row = {"test": item.nodeid, "wall": wall, **kinds, "by_fun": funs}
         with open(out / f"{worker}.jsonl", "a") as f:
             f.write(json.dumps(row) + "\n")

@@ -8,13 +8,14 @@ from collections.abc import Mapping
 
 import pytest
 
+from lfg.experiments.compile_cache import OPT_LEVELS
+
 # XLA's backend (LLVM) optimisation level for the whole run. Nearly all of the suite's time
 # is compiling; at level 0 a program compiles about a third faster and runs about 3.5
 # times slower, and the suite takes a quarter less time with the same results
 # (docs/testing.md). "keep" leaves XLA_FLAGS alone (XLA's default, level 2); 1-3 set that
 # level.
 OPT_LEVEL = "LFG_TEST_XLA_OPT_LEVEL"
-OPT_LEVELS = ("0", "1", "2", "3")
 
 
 def suite_opt_level(environ: Mapping[str, str] = os.environ) -> int | None:
@@ -23,9 +24,10 @@ def suite_opt_level(environ: Mapping[str, str] = os.environ) -> int | None:
     value = environ.get(OPT_LEVEL, "0")
     if value == "keep":
         return None
-    if value not in OPT_LEVELS:
+    allowed = [str(level) for level in OPT_LEVELS]
+    if value not in allowed:
         raise pytest.UsageError(
-            f"{OPT_LEVEL} must be one of {', '.join(OPT_LEVELS)} or keep, got {value!r}"
+            f"{OPT_LEVEL} must be one of {', '.join(allowed)} or keep, got {value!r}"
         )
     return int(value)
 
@@ -50,3 +52,15 @@ def count_compile(event: str, duration: float, **kw) -> None:
     if kind is not None:
         key = (kind, str(kw.get("fun_name", "?")))
         compile_seconds[key] = compile_seconds.get(key, 0.0) + duration
+
+
+def report_row(test: str, wall: float) -> dict:
+    """One test's line of the compile report: its wall seconds, the seconds of each kind in
+    `compile_seconds`, and its compile seconds by function (`by_fun`)."""
+    kinds: dict[str, float] = {}
+    funs: dict[str, float] = {}
+    for (kind, fun), s in compile_seconds.items():
+        kinds[kind] = kinds.get(kind, 0.0) + s
+        if kind == "compile":
+            funs[fun] = funs.get(fun, 0.0) + s
+    return {"test": test, "wall": wall, **kinds, "by_fun": funs}

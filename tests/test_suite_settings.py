@@ -23,9 +23,13 @@ def test_a_compile_is_counted_under_its_function_name():
     finally:
         monitoring.unregister_event_duration_listener(suite_tools.count_compile)
     got = {k: v for k, v in suite_tools.compile_seconds.items() if "only_this_test" in k[1]}
-    suite_tools.compile_seconds.clear()
     assert {kind for kind, _ in got} >= {"trace", "lower", "compile"}
     assert all(v > 0 for v in got.values())
+    row = suite_tools.report_row("t", 9.0)
+    suite_tools.compile_seconds.clear()
+    (fun,) = [f for f in row["by_fun"] if "only_this_test" in f]
+    assert row["by_fun"][fun] == got[("compile", fun)] and row["compile"] >= row["by_fun"][fun]
+    assert row["test"] == "t" and row["wall"] == 9.0
 
 
 def test_the_report_sums_tests_and_ranks_functions(tmp_path, capsys):
