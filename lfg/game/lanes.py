@@ -35,7 +35,6 @@ import numpy as np
 
 from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
-from lfg.game.params import traced
 from lfg.game.rollout import play_chunk, play_start
 from lfg.game.state import GameState
 from lfg.game.task import TaskSpec
@@ -148,7 +147,15 @@ def play_lanes(
     chunk = -(-chunk // period) * period
     g = int(state.t.shape[0])
     # The same keys and start memories as `play`, for the whole batch at once.
-    kh, kr, key, task, hstate, rstate = play_start(key, state, config, humans, robot, task=task)
+    start = play_start(key, state, config, humans, robot, task=task)
+    kh, kr, key, task, hstate, rstate = (
+        start.kh,
+        start.kr,
+        start.key,
+        start.task,
+        start.hstate,
+        start.rstate,
+    )
     full = (state, hstate, rstate)
     grown = _grown(state, g + 1)
     probe = (
@@ -160,8 +167,6 @@ def play_lanes(
     )
     axes = _batch_axes(full, probe)
 
-    params = traced(humans)  # one compiled program for every value of the humans' numbers
-    robot = traced(robot)  # and of the robot's, where it has settings (`wander`)
     n_lanes = min(lanes, g)
     lane_game = np.arange(n_lanes)
     lane = _gather(full, axes, jnp.asarray(lane_game))
@@ -170,7 +175,7 @@ def play_lanes(
     written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`
     while True:
         s, h, r = lane
-        key, s, h, r, _ = play_chunk(key, s, h, r, params, robot, config, chunk)
+        key, s, h, r, _ = play_chunk(key, s, h, r, start.humans, start.robot, config, chunk)
         lane = (s, h, r)
         done = np.asarray(s.done)
         if not (done & ~written).any():

@@ -60,8 +60,10 @@ def play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_
 
 
 class PlayStart(NamedTuple):
-    """What a rollout starts from: the humans', the robot's and the play key, the task and
-    the models' memories (`play` and `lfg.game.lanes.play_lanes` start alike)."""
+    """What a rollout starts from: the humans', the robot's and the play key, the task, the
+    models' memories, and the humans and robot to play (`traced`: one compiled program for
+    every value of their numbers). `play`, `play_sweep` and `lfg.game.lanes.play_lanes`
+    start alike."""
 
     kh: jax.Array
     kr: jax.Array
@@ -69,6 +71,8 @@ class PlayStart(NamedTuple):
     task: TaskSpec
     hstate: Any
     rstate: Any
+    humans: Any
+    robot: Any
 
 
 def play_start(
@@ -92,7 +96,7 @@ def play_start(
         task = free_task(state.t.shape)
     if rstate is None and robot is not None:
         rstate = robot.init(kr, state, config, task)
-    return PlayStart(kh, kr, key, task, hstate, rstate)
+    return PlayStart(kh, kr, key, task, hstate, rstate, traced(humans), traced(robot))
 
 
 def play(
@@ -117,14 +121,12 @@ def play(
     """
     start = play_start(key, state, config, humans, robot, hstate, rstate, task)
     key, hstate, rstate = start.key, start.hstate, start.rstate
-    params = traced(humans)  # one compiled program for every value of the humans' numbers
-    robot = traced(robot)  # and of the robot's, where it has settings (`wander`)
     recs = []
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(state.done)):
         n = min(chunk, left)
         key, state, hstate, rstate, rec = play_chunk(
-            key, state, hstate, rstate, params, robot, config, n
+            key, state, hstate, rstate, start.humans, start.robot, config, n
         )
         recs.append(rec)
         left -= n
@@ -203,7 +205,7 @@ def play_sweep(
     while left > 0 and not bool(jnp.all(states.done)):
         n = min(chunk, left)
         key, states, hstate, rstate = _sweep_chunk(
-            key, states, hstate, rstate, humans, robot, config, n
+            key, states, hstate, rstate, humans, start.robot, config, n
         )
         left -= n
     return states
