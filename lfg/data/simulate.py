@@ -147,7 +147,7 @@ def simulate_dataset(
     for lo in range(0, n_games, batch):
         ids = np.arange(lo, min(lo + batch, n_games))
         keys = jax.vmap(lambda g: jax.random.fold_in(k_start, g))(jnp.asarray(ids))
-        state = batch_last(jax.vmap(reset, in_axes=(0, None))(keys, config))
+        state = batch_last(jax.vmap(lambda k: reset(k, config))(keys))
         tr = play(
             jax.random.fold_in(k_play, lo),
             state,

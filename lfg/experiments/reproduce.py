@@ -869,8 +869,8 @@ def _design_jobs(run: Run, design, humans: dict[str, Any]) -> tuple[list, list[f
 def _sweep_design_jobs(
     run: Run, design, sweep: list[dict[str, Any]]
 ) -> tuple[list, list[float], Any]:
-    """The jobs of a claims design under each preset of a sweep (one structure and body
-    radius): each cell job plays every preset in one program (`tasks.run_sweep_job`), the
+    """The jobs of a claims design under each preset of a sweep (one structure of humans
+    and game): each cell job plays every preset in one program (`tasks.run_sweep_job`), the
     edge task runs per preset. finish(results) -> the design's results per preset."""
     from lfg.experiments import tasks
     from lfg.experiments.claims import collect, design_runs, run_edge_job, verdicts
@@ -905,17 +905,20 @@ def _sweep_design_jobs(
 def _presets_design_jobs(
     run: Run, design, presets: list[dict[str, Any]]
 ) -> tuple[list, list[float], Any]:
-    """The jobs of a claims design under each of `presets`: the presets that share a
-    structure and body radius (only numbers differ) play as one sweep, each cell's
-    policies compiled once for all of them (`_sweep_design_jobs`); a preset of its own
-    structure alone. finish(results) -> the design's results per preset, in order."""
+    """The jobs of a claims design under each of `presets`: the presets whose humans and
+    games share a structure (only numbers differ, the body radius among them unless it
+    is 0) play as one sweep, each cell's policies compiled once for all of them
+    (`_sweep_design_jobs`); a preset of its own structure alone. finish(results) -> the
+    design's results per preset, in order."""
+    from lfg.game.config import GameConfig
     from lfg.game.params import structure
     from lfg.humans.presets import from_dict
 
-    groups: dict[Any, list[int]] = {}  # one program's presets, by structure and game
+    game = GameConfig()
+    groups: dict[Any, list[int]] = {}  # one program's presets, by structure
     for i, h in enumerate(presets):
         p = from_dict(h)
-        groups.setdefault((structure(p.humans), p.body_radius), []).append(i)
+        groups.setdefault((structure(p.humans), structure(p.game(game))), []).append(i)
     order = [i for idx in groups.values() for i in idx]
     parts = []
     for idx in groups.values():
@@ -1006,8 +1009,8 @@ def section_sensitivity(run: Run) -> Jobs:
     """The claims design along a sweep of each chosen or fitted human setting.
 
     The points that share the default's structure (only a number differs, the body
-    radius too) are played as one sweep (`_presets_design_jobs`); a point of another game
-    (body radius) on its own."""
+    radius too) are played as one sweep (`_presets_design_jobs`); a point of another
+    structure (body radius 0: bodies off) on its own."""
     from dataclasses import asdict
 
     from lfg.experiments.claims import SWEEPS, get_setting, with_setting

@@ -14,7 +14,7 @@ import numpy as np
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 from lfg.game.lanes import LANES, lane_period, play_lanes
-from lfg.game.params import stack_settings
+from lfg.game.params import stack_settings, structure
 from lfg.game.rollout import Trajectory, play, play_sweep
 from lfg.game.task import TaskSpec, draw_games
 from lfg.humans.presets import HumanPreset, from_dict, load_humans
@@ -113,18 +113,22 @@ def run_cell_sweep(
     """Every policy on the same games of `cell` under each preset of a sweep, each policy
     in one compiled program for all presets (`lfg.game.rollout.play_sweep`).
 
-    presets: human models of one structure (only their numbers differ) and one body
-    radius. Returns, per preset in order, what `run_cell` returns without lanes.
+    presets: human models of one structure (only their numbers differ) whose games have
+    one structure too: their body radii may differ, but all are 0 (bodies off) or none
+    is. Returns, per preset in order, what `run_cell` returns without lanes.
     """
     if not policies:
         raise LfgError("policies", "give at least one policy")
     if not presets:
         raise LfgError("humans", "a sweep needs at least one preset")
-    configs = {p.game(cell.config()) for p in presets}
-    if len(configs) != 1:
+    configs = [p.game(cell.config()) for p in presets]
+    if len({structure(c) for c in configs}) != 1:
         radii = sorted({c.body_radius for c in configs})
-        raise LfgError("body_radius", f"a sweep's presets play one game; got radii {radii}")
-    (config,) = configs
+        raise LfgError(
+            "body_radius",
+            f"a sweep's games have bodies or none; got radii {radii} (0 turns bodies off)",
+        )
+    config = configs[0] if len(set(configs)) == 1 else stack_settings(configs)
     stack = stack_settings([p.humans for p in presets])
     state, task, k_play = initial_conditions(cell)
     out: list[dict[str, PolicyOutcome]] = [{} for _ in presets]

@@ -34,14 +34,20 @@ import numpy as np
 from lfg.game.actions import ACTION_DX, ACTION_DY, N_ACTIONS
 from lfg.game.config import GameConfig
 from lfg.game.fuse import once
+from lfg.game.params import is_zero
 
 # "Closer than before" ignores float noise below this many units.
 _CLOSER_TOL = 1e-4
 
 
-def contact_distance(config: GameConfig) -> float:
+def contact_distance(config: GameConfig) -> float | jax.Array:
     """Centre-to-centre distance below which two agents' bodies overlap."""
     return 2.0 * config.body_radius
+
+
+def has_bodies(config: GameConfig) -> bool:
+    """Whether the body rule is compiled in: a body radius not known to be 0 (structure)."""
+    return not is_zero(config.body_radius)
 
 
 def _pairwise(ax, ay, bx, by):
@@ -52,13 +58,13 @@ def _pairwise(ax, ay, bx, by):
 
 
 def resolve_moves(
-    old: jax.Array, new: jax.Array, speeds: np.ndarray, config: GameConfig
+    old: jax.Array, new: jax.Array, speeds: jax.Array, config: GameConfig
 ) -> jax.Array:
     """Positions after the body rule: new (A, 2, *B) with cancelled moves put back to old.
 
     speeds: (A,) units per step, which decide who yields in step 2 on a tie.
     """
-    if config.body_radius <= 0:
+    if not has_bodies(config):
         return new
     n = old.shape[0]
     nb = old.ndim - 2
@@ -80,7 +86,7 @@ def resolve_moves(
     # Step 2: of two movers that end up inside each other, one yields: the one whose own
     # move took it nearer to where the other stood (closer[i, j]); on a tie the faster,
     # then the higher index.
-    sp = np.asarray(speeds, np.float32)
+    sp = jnp.asarray(speeds, jnp.float32)
     idx = np.arange(n)
     tie_yields = (sp[:, None] > sp[None]) | ((sp[:, None] == sp[None]) & (idx[:, None] > idx[None]))
     revert = []
@@ -91,7 +97,7 @@ def resolve_moves(
         closer = before[j] - jnp.where(keep, after[j], before[j])
         # closer[j, i]; before is symmetric.
         closer_t = before[j] - _dist(mx[j], my[j], ox, oy)
-        tie = jnp.asarray(tie_yields[:, j]).reshape((n,) + (1,) * nb)
+        tie = tie_yields[:, j].reshape((n,) + (1,) * nb)
         yields = (closer > closer_t + _CLOSER_TOL) | (
             (jnp.abs(closer - closer_t) <= _CLOSER_TOL) & tie
         )
@@ -118,7 +124,7 @@ def _any(parts):
 
 def blocked_moves(
     agent_pos: jax.Array,
-    speeds: np.ndarray,
+    speeds: jax.Array,
     config: GameConfig,
     only: jax.Array | None = None,
 ) -> jax.Array:
@@ -137,9 +143,10 @@ def blocked_moves(
     nb = agent_pos.ndim - 2
     x, y = agent_pos[:, 0], agent_pos[:, 1]
     xs, ys = x[:n], y[:n]
-    sp = np.asarray(speeds, np.float32).reshape((n,) + (1,) * nb)
+    sp = jnp.asarray(speeds, jnp.float32).reshape((n,) + (1,) * nb)
     contact = contact_distance(config)
-    if config.body_radius > 0:
+    bodies = has_bodies(config)
+    if bodies:
         # (N, *B) per other agent j, shared by every move. Self pairs are computed and
         # masked out: rows of one (N, *B) op cost less than slicing them apart.
         before = [_dist(xs, ys, x[j], y[j]) - _CLOSER_TOL for j in range(a)]
@@ -155,7 +162,7 @@ def blocked_moves(
         nx = jnp.clip(xs + ACTION_DX[k] * sp, 0.0, config.canvas)  # (N, *B)
         ny = jnp.clip(ys + ACTION_DY[k] * sp, 0.0, config.canvas)
         out = (nx == xs) & (ny == ys)
-        if config.body_radius > 0:
+        if bodies:
             for j in range(a):
                 after = _dist(nx, ny, x[j], y[j])
                 hit = (after < contact) & (after < before[j]) & other[j]

@@ -1,4 +1,10 @@
-"""Game settings (static, hashable: safe as a `jit` static argument)."""
+"""Game settings: counts and rules are structure, distances and speeds traced parameters.
+
+A `GameConfig` is a settings pytree (`lfg.game.params`): its float fields are parameters
+(a plain value compiles in as a constant, `traced(config)` makes them arrays so that one
+program serves every value), the rest is structure. A body radius of 0 is structure too:
+bodies off is another program, bodies of any size are one.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +12,12 @@ from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 from lfg.errors import LfgError, check_int
+from lfg.game.params import settings_pytree
 
 END_ON = ("first", "all")
 
 
+@settings_pytree(switches=("body_radius",))
 @dataclass(frozen=True)
 class GameConfig:
     """Rules and sizes of one pursuit-evasion game (paper Sec. II and Sec. V "Task setup").

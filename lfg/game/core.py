@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from functools import partial
-
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -29,12 +28,15 @@ from lfg.game.state import GameState, batch_last
 _PLACEMENT_TRIES = 64
 
 
-def agent_speeds(config: GameConfig) -> np.ndarray:
-    """(A,) float32 units per step: humans then the robot."""
-    s = np.full(config.n_agents, config.human_speed, np.float32)
+def agent_speeds(config: GameConfig) -> np.ndarray | jax.Array:
+    """(A,) float32 units per step: humans then the robot. A NumPy constant for plain
+    settings (no device work at the Python edge), an array of the traced speeds else."""
+    speeds = (config.human_speed, config.robot_speed)
+    xp = jnp if any(isinstance(v, jax.Array) for v in speeds) else np
+    s = xp.full(config.n_agents, config.human_speed, xp.float32)
     if config.has_robot:
-        s[config.robot_index] = config.robot_speed
-    return s
+        s = xp.where(xp.arange(config.n_agents) == config.robot_index, config.robot_speed, s)
+    return s.astype(xp.float32)
 
 
 def _trail(x: np.ndarray | jax.Array, ndim: int) -> jax.Array:
@@ -97,7 +99,7 @@ def sample_positions(key: jax.Array, n: int, config: GameConfig) -> jax.Array:
     return jax.lax.fori_loop(1, n, place, placed.at[0].set(cand[0, 0]))
 
 
-@partial(jax.jit, static_argnums=1)
+@eqx.filter_jit
 def reset(key: jax.Array, config: GameConfig) -> GameState:
     """A new game with random agent and goal positions (paper Sec. V: random starts)."""
     pos = sample_positions(key, config.n_agents + config.n_goals, config)
@@ -114,11 +116,11 @@ def reset(key: jax.Array, config: GameConfig) -> GameState:
     )
 
 
-@partial(jax.jit, static_argnums=(1, 2))
+@eqx.filter_jit
 def reset_batch(key: jax.Array, config: GameConfig, n_games: int) -> GameState:
     """`n_games` independent games, batch axis last: game b uses `split(key, n)[b]`."""
     keys = jax.random.split(key, n_games)
-    return batch_last(jax.vmap(reset, in_axes=(0, None))(keys, config))
+    return batch_last(jax.vmap(lambda k: reset(k, config))(keys))
 
 
 def agents_near_goals(state: GameState, config: GameConfig) -> jax.Array:
@@ -127,7 +129,7 @@ def agents_near_goals(state: GameState, config: GameConfig) -> jax.Array:
     return (d[:, :, 0] ** 2 + d[:, :, 1] ** 2) <= config.capture_radius**2
 
 
-@partial(jax.jit, static_argnums=2)
+@eqx.filter_jit
 def step(state: GameState, actions: jax.Array, config: GameConfig) -> GameState:
     """Advance every game by one step.
 

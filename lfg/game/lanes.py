@@ -175,7 +175,7 @@ def play_lanes(
     written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`
     while True:
         s, h, r = lane
-        key, s, h, r, _ = play_chunk(key, s, h, r, start.humans, start.robot, config, chunk)
+        key, s, h, r, _ = play_chunk(key, s, h, r, start.humans, start.robot, start.config, chunk)
         lane = (s, h, r)
         done = np.asarray(s.done)
         if not (done & ~written).any():

@@ -5,7 +5,8 @@ A settings dataclass registered with `settings_pytree` flattens into
 - parameters: the fields declared `float` (or `float | None` when set), and nested
   registered settings: weights, radii, ranges, thresholds, temperatures;
 - structure: every other field (counts, switches, rule kinds, a `None` that turns a
-  rule off), kept in the tree's static part.
+  rule off, and a 0 in a field declared a switch, such as the game's body radius), kept
+  in the tree's static part.
 
 As plain Python floats the parameters are still constants to `eqx.filter_jit` (each value
 compiles its own program, as before). `traced(settings)` turns them into float32 arrays,
@@ -42,23 +43,32 @@ def is_settings(obj: Any) -> bool:
     return type(obj) in _REGISTERED
 
 
-def settings_pytree(cls: type[T] | None = None, *, params: tuple[str, ...] | None = None):
+def settings_pytree(
+    cls: type[T] | None = None,
+    *,
+    params: tuple[str, ...] | None = None,
+    switches: tuple[str, ...] = (),
+):
     """Register a frozen settings dataclass as a pytree (parameters as leaves, see above).
 
     params: the parameter fields, when they are not exactly the ones declared `float`
     (e.g. a seed or a period that may vary without a new program; such a field must be
-    read as an array, since `traced` makes it float32). Use as `@settings_pytree` or
-    `@settings_pytree(params=(...))`.
+    read as an array, since `traced` makes it float32).
+    switches: parameter fields whose 0 turns their rule off: a 0 is structure (its code
+    is not compiled in, `is_zero` says so), any other value a parameter.
+    Use as `@settings_pytree` or `@settings_pytree(params=(...), switches=(...))`.
 
     Unflattening does not run `__post_init__`: a traced value cannot be checked in
     Python, and the settings were checked when they were made.
     """
     if cls is None:
-        return lambda c: _register(c, params)
-    return _register(cls, params)
+        return lambda c: _register(c, params, switches)
+    return _register(cls, params, switches)
 
 
-def _register(cls: type[T], params: tuple[str, ...] | None) -> type[T]:
+def _register(
+    cls: type[T], params: tuple[str, ...] | None, switches: tuple[str, ...] = ()
+) -> type[T]:
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     if params is None:
         param_names = tuple(f.name for f in fields if _is_param_field(f))
@@ -68,11 +78,20 @@ def _register(cls: type[T], params: tuple[str, ...] | None) -> type[T]:
             raise LfgError("params", f"{sorted(unknown)} are not fields of {cls.__name__}")
         param_names = tuple(f.name for f in fields if f.name in params)
     other_names = tuple(f.name for f in fields if f.name not in param_names)
+    if set(switches) - set(param_names):
+        raise LfgError("switches", f"{sorted(set(switches) - set(param_names))} are not parameters")
 
     def flatten(obj: Any) -> tuple[list[Any], tuple[Any, ...]]:
-        # A None parameter (its rule off) is an empty subtree: structure, not a leaf.
-        kids, names = [getattr(obj, n) for n in param_names], list(param_names)
-        statics = []
+        # A None parameter (its rule off) is an empty subtree: structure, not a leaf; so
+        # is a switch at a known 0.
+        kids, names, statics = [], [], []
+        for n in param_names:
+            v = getattr(obj, n)
+            if n in switches and is_zero(v):
+                statics.append((n, v))
+            else:
+                kids.append(v)
+                names.append(n)
         for n in other_names:
             v = getattr(obj, n)
             if is_settings(v):

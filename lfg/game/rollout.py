@@ -61,9 +61,9 @@ def play_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_
 
 class PlayStart(NamedTuple):
     """What a rollout starts from: the humans', the robot's and the play key, the task, the
-    models' memories, and the humans and robot to play (`traced`: one compiled program for
-    every value of their numbers). `play`, `play_sweep` and `lfg.game.lanes.play_lanes`
-    start alike."""
+    models' memories, and the humans, robot and game settings to play (`traced`: one
+    compiled program for every value of their numbers). `play`, `play_sweep` and
+    `lfg.game.lanes.play_lanes` start alike."""
 
     kh: jax.Array
     kr: jax.Array
@@ -73,6 +73,13 @@ class PlayStart(NamedTuple):
     rstate: Any
     humans: Any
     robot: Any
+    config: GameConfig
+
+
+def start_keys(key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The one split of a rollout's key: (humans' init key, robot's init key, play key)."""
+    kh, kr, key = jax.random.split(key, 3)
+    return kh, kr, key
 
 
 def play_start(
@@ -89,14 +96,16 @@ def play_start(
     and fill in the defaults: `free_task` and each model's `init` memory."""
     if config.has_robot and robot is None:
         raise LfgError("robot", "the configuration has a robot but no robot policy was given")
-    kh, kr, key = jax.random.split(key, 3)
+    kh, kr, key = start_keys(key)
     if hstate is None:
         hstate = humans.init(kh, state, config)
     if task is None:
         task = free_task(state.t.shape)
     if rstate is None and robot is not None:
         rstate = robot.init(kr, state, config, task)
-    return PlayStart(kh, kr, key, task, hstate, rstate, traced(humans), traced(robot))
+    return PlayStart(
+        kh, kr, key, task, hstate, rstate, traced(humans), traced(robot), traced(config)
+    )
 
 
 def play(
@@ -126,7 +135,7 @@ def play(
     while left > 0 and not bool(jnp.all(state.done)):
         n = min(chunk, left)
         key, state, hstate, rstate, rec = play_chunk(
-            key, state, hstate, rstate, start.humans, start.robot, config, n
+            key, state, hstate, rstate, start.humans, start.robot, start.config, n
         )
         recs.append(rec)
         left -= n
@@ -154,11 +163,14 @@ def play(
 
 
 @eqx.filter_jit
-def _sweep_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int):
+def _sweep_chunk(
+    key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int, config_axis
+):
     """`n_steps` team steps of every game under each of P settings (leading axes (P,) on
-    state, hstate, rstate and the humans' parameters); the key is shared by all P."""
+    state, hstate, rstate, the humans' parameters and, when `config_axis` is 0, the game's);
+    the key is shared by all P."""
 
-    def one_setting(state, hstate, rstate, humans):
+    def one_setting(state, hstate, rstate, humans, config):
         def one(carry, _):
             state, hstate, rstate, key = carry
             ts = team_step(key, state, hstate, rstate, humans, robot, config)
@@ -170,7 +182,20 @@ def _sweep_chunk(key, state, hstate, rstate, humans, robot, config: GameConfig, 
         return k, state, hstate, rstate
 
     # The key depends on no setting: one key comes out, as in `play_chunk`.
-    return jax.vmap(one_setting, out_axes=(None, 0, 0, 0))(state, hstate, rstate, humans)
+    return jax.vmap(one_setting, in_axes=(0, 0, 0, 0, config_axis), out_axes=(None, 0, 0, 0))(
+        state, hstate, rstate, humans, config
+    )
+
+
+def _stacked_points(tree: Any, name: str) -> int | None:
+    """P when every parameter of `tree` has a leading (P,) axis (`stack_settings`), None
+    when none has one; else an `LfgError` naming `name`."""
+    dims = [jnp.ndim(x) for x in jax.tree.leaves(tree)]
+    if dims and all(d == 1 for d in dims):
+        return int(jax.tree.leaves(tree)[0].shape[0])
+    if all(d == 0 for d in dims):
+        return None
+    raise LfgError(name, "play_sweep takes settings stacked by stack_settings")
 
 
 def play_sweep(
@@ -182,30 +207,45 @@ def play_sweep(
     task: TaskSpec | None = None,
     chunk: int = 100,
 ) -> GameState:
-    """The final states of every game of `state` under each of P human settings of one
+    """The final states of every game of `state` under each of P settings of one
     structure, in one compiled program (a sweep).
 
     humans: settings stacked by `lfg.game.params.stack_settings` (parameters of shape
-    (P,)). Every setting plays the same games with the same keys as `play` would give it
-    (paired), so the point k of the result is `play(key, state, config, humans_k, ...).final`
-    up to the rounding of a batched program. Returns a `GameState` with a leading (P,) axis.
+    (P,)). config: one `GameConfig` for every point, or P of one structure stacked the same
+    way (body radii other than 0, speeds, radii; the counts are the state's). Every point
+    plays the same games with the same keys as `play` would give it (paired), so the point
+    k of the result is `play(key, state, config_k, humans_k, ...).final` up to the rounding
+    of a batched program. Returns a `GameState` with a leading (P,) axis.
     """
-    leaves = jax.tree.leaves(humans)
-    if not leaves or any(jnp.ndim(x) != 1 for x in leaves):
+    n_points = _stacked_points(humans, "humans")
+    if n_points is None:
         raise LfgError("humans", "play_sweep takes settings stacked by stack_settings")
-    n_points = int(leaves[0].shape[0])
-    start = play_start(key, state, config, humans, robot, task=task)
-    hstate = jax.vmap(lambda h: h.init(start.kh, state, config))(humans)
+    n_configs = _stacked_points(config, "config")
+    if n_configs not in (None, n_points):
+        raise LfgError("config", f"{n_configs} stacked game settings for {n_points} humans")
+    if config.has_robot and robot is None:
+        raise LfgError("robot", "the configuration has a robot but no robot policy was given")
+    kh, kr, key = start_keys(key)
+    task = free_task(state.t.shape) if task is None else task
+    axis = None if n_configs is None else 0
+    game = traced(config)
 
     def per_point(tree: Any) -> Any:
         return jax.tree.map(lambda x: jnp.broadcast_to(x, (n_points, *jnp.shape(x))), tree)
 
-    key, states, rstate = start.key, per_point(state), per_point(start.rstate)
+    hstate = jax.vmap(lambda h, c: h.init(kh, state, c), in_axes=(0, axis))(humans, game)
+    if robot is None:
+        rstate = None
+    elif axis is None:
+        rstate = per_point(robot.init(kr, state, config, task))
+    else:
+        rstate = jax.vmap(lambda c: robot.init(kr, state, c, task))(game)
+    states, robot = per_point(state), traced(robot)
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(states.done)):
         n = min(chunk, left)
         key, states, hstate, rstate = _sweep_chunk(
-            key, states, hstate, rstate, humans, start.robot, config, n
+            key, states, hstate, rstate, humans, robot, game, n, axis
         )
         left -= n
     return states

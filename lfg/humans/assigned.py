@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 
 from lfg.errors import LfgError
-from lfg.game.bodies import blocked_moves, contact_distance
+from lfg.game.bodies import blocked_moves, contact_distance, has_bodies
 from lfg.game.config import GameConfig
 from lfg.game.core import agent_speeds
 from lfg.game.state import GameState
@@ -100,9 +100,9 @@ class AssignedLeaderHumans:
         w_rep = self.theta_repel * obstacle_weights(state, config, not_obs)
         f = force(state.agent_pos[:h], target, w_att, ents, w_rep, self.field)
         act = choose_action(key, f, self.field, self.noise)
-        if self.make_way > 0 and config.body_radius > 0:
+        if self.make_way > 0 and has_bodies(config):
             act = self.step_aside(act, hstate.leader, state, config)
-        if config.body_radius <= 0:
+        if not has_bodies(config):
             return act, hstate
         speeds = agent_speeds(config)[:h]
         blocked = blocked_moves(state.agent_pos, speeds, config)

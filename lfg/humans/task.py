@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from lfg.errors import LfgError
-from lfg.game.bodies import blocked_moves
+from lfg.game.bodies import blocked_moves, has_bodies
 from lfg.game.config import GameConfig
 from lfg.game.core import agent_speeds
 from lfg.game.params import settings_pytree
@@ -159,7 +159,7 @@ class TaskHumans:
         f = force(state.agent_pos[:h], attract, w_att, state.entity_pos(), w_rep, self.field)
         k_noise = jax.random.fold_in(key, 1)
         act = choose_action(k_noise, f, self.field, self.noise)
-        if config.body_radius > 0:
+        if has_bodies(config):
             speeds = agent_speeds(config)[:h]
             blocked = blocked_moves(state.agent_pos, speeds, config)
             leader = (one_hot_cols(follow.leader, a) > 0) & following[:, None]

@@ -12,6 +12,7 @@ import numpy as np
 
 from lfg.errors import LfgError
 from lfg.game import GameConfig, reset, traced
+from lfg.game.params import is_settings, structure
 from lfg.game.task import draw_task
 from lfg.humans import AssignedLeaderHumans, AssignedState
 from lfg.planning.task import TaskSpec
@@ -104,13 +105,14 @@ def new_game(team: TeamConfig, seed: int, humans_leader: np.ndarray) -> NewGame:
 
 
 def compile_key(team: TeamConfig) -> tuple:
-    """What a team's compiled step depends on: teams with equal keys share it."""
-    sim = team.sim_model if team.sim_humans else None
+    """What a team's compiled step depends on: teams with equal keys share it. The game's
+    numbers are traced, and so are the simulated humans' where they are registered
+    settings (`lfg.game.params`), so only their structures count."""
+    sim = make_sim_humans(team.sim_model, team.humans) if team.sim_humans else None
     return (
-        team.game_config(),
+        structure(team.game_config()),
         team.people,
-        sim,
-        team.humans,
+        structure(sim) if is_settings(sim) else sim,
         team.robot,
         team.robot_task,
         team.model,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from lfg.errors import LfgError
@@ -93,13 +94,28 @@ def test_a_sweep_job_plays_each_preset_as_its_own_cell_job():
             assert sum(same) >= 3, (got, want)
 
 
-def test_a_sweep_of_other_games_is_refused():
+def test_a_sweep_of_games_with_and_without_bodies_is_refused():
     from lfg.experiments.tasks import run_cell_sweep
     from lfg.humans.presets import load_humans
 
     base = load_humans(None)
-    other = dataclasses.replace(base, body_radius=1.5)
+    off = dataclasses.replace(base, body_radius=0.0)
     with pytest.raises(LfgError, match="body_radius"):
         run_cell_sweep(
-            CellSpec(*CELL, 50), {"r": make_policy("random", "adversarial")}, [base, other]
+            CellSpec(*CELL, 50), {"r": make_policy("random", "adversarial")}, [base, off]
         )
+
+
+def test_a_sweep_over_body_radii_plays_each_preset_as_its_own_cell():
+    from lfg.experiments.tasks import run_cell_sweep
+    from lfg.humans.presets import load_humans
+
+    base = load_humans(None)
+    presets = [base, dataclasses.replace(base, body_radius=6.0)]
+    cell = CellSpec(*CELL, 200)
+    policies = {"r": make_policy("to_one_pursuer", "adversarial")}
+    together = run_cell_sweep(cell, policies, presets)
+    for point, p in zip(together, presets, strict=True):
+        alone = run_cell(cell, policies, p, lanes=None)["r"]
+        same = np.asarray(point["r"].game_time) == np.asarray(alone.game_time)
+        assert same.sum() >= 3, (point["r"].game_time, alone.game_time)

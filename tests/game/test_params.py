@@ -154,3 +154,70 @@ def test_a_sweep_plays_each_setting_as_play_does_in_one_program():
         assert same.sum() >= 6, (k, same)
     with pytest.raises(LfgError, match="humans.*stack_settings"):
         play_sweep(key, state, CFG, points[0])
+
+
+def test_the_games_settings_are_parameters_and_a_body_radius_of_0_is_structure():
+    assert jax.tree.leaves(CFG) == [500.0, 1.0, 5.0, 20.0, 3.0, 40.0, 20.0]
+    assert structure(replace(CFG, body_radius=6.0, canvas=300.0)) == structure(CFG)
+    # Counts and rules are structure; so is bodies off (their code is not compiled in).
+    for other in (replace(CFG, n_goals=3), replace(CFG, end_on="all"), replace(CFG, max_steps=9)):
+        assert structure(other) != structure(CFG)
+    off = replace(CFG, body_radius=0.0)
+    assert structure(off) != structure(CFG) and 0.0 not in jax.tree.leaves(off)
+    assert jax.tree.unflatten(structure(off), jax.tree.leaves(off)) == off
+    from lfg.game.bodies import has_bodies
+
+    assert has_bodies(CFG) and not has_bodies(off) and has_bodies(traced(CFG))
+    with pytest.raises(LfgError, match="body_radius|settings"):
+        stack_settings([CFG, off])
+
+
+def test_a_switch_must_be_a_parameter():
+    from dataclasses import dataclass
+
+    from lfg.game.params import settings_pytree
+
+    with pytest.raises(LfgError) as e:
+
+        @settings_pytree(switches=("count",))
+        @dataclass(frozen=True)
+        class Bad:
+            count: int = 0
+
+    assert e.value.field == "switches" and "count" in str(e.value)
+
+
+def test_one_compiled_step_serves_every_body_radius_and_plays_the_compiled_in_games():
+    from lfg.game.core import step
+
+    state = reset_batch(jax.random.key(8), CFG, 6)
+    acts = jax.random.randint(jax.random.key(9), (CFG.n_agents, 6), 0, 5)
+
+    @eqx.filter_jit
+    @eqx.debug.assert_max_traces(max_traces=1)
+    def traced_step(config):
+        return step(state, acts, config)
+
+    for r in (1.5, 3.0, 6.0):
+        cfg = replace(CFG, body_radius=r)
+        got = traced_step(traced(cfg))
+        want = step(state, acts, cfg)  # the radius compiled in
+        np.testing.assert_array_equal(np.asarray(got.agent_pos), np.asarray(want.agent_pos))
+    with pytest.raises(RuntimeError, match="traced"):  # bodies off: another program
+        traced_step(traced(replace(CFG, body_radius=0.0)))
+
+
+def test_a_sweep_over_body_radii_plays_each_game_as_play_does():
+    state = reset_batch(jax.random.key(10), CFG, 6)
+    key = jax.random.key(11)
+    h = _humans()
+    configs = [replace(CFG, body_radius=r) for r in (1.5, 6.0)]
+    finals = play_sweep(key, state, stack_settings(configs), stack_settings([h, h]), chunk=60)
+    for k, cfg in enumerate(configs):
+        alone = play(key, state, cfg, h, chunk=60).final
+        same = (np.asarray(finals.t[k]) == np.asarray(alone.t)) & (
+            np.asarray(finals.first_captured[k]) == np.asarray(alone.first_captured)
+        )
+        assert same.sum() >= 5, (k, same)
+    with pytest.raises(LfgError, match="config"):
+        play_sweep(key, state, stack_settings(configs * 2), stack_settings([h, h]))

@@ -389,3 +389,23 @@ def test_every_page_calls_the_api_through_api_js():
         js = (static / f"{script}.js").read_text()
         assert "fetch(" not in js and "LFGApi." in js, script
     assert "fetch(" in (static / "api.js").read_text()
+
+
+def test_teams_of_one_structure_share_a_compile_key_and_their_compiled_step():
+    from lfg.web.game_factory import compile_key, new_game
+    from lfg.web.stepping import _advance_jit
+
+    base = TeamConfig(people=1, sim_humans=2, sim_model="task", max_steps=5)
+    wider = TeamConfig(
+        people=1, sim_humans=2, sim_model="task", max_steps=5, game={"body_radius": 5.0}
+    )
+    assert compile_key(wider) == compile_key(base)
+    # Another structure: bodies off, or a count.
+    off = TeamConfig(people=1, sim_humans=2, sim_model="task", max_steps=5, game={"body_radius": 0})
+    assert compile_key(off) != compile_key(base)
+    assert compile_key(TeamConfig(people=1, sim_humans=2, sim_model="task")) != compile_key(base)
+    leader = np.full(3, 3)
+    new_game(base, 0, leader)
+    before = _advance_jit._cache_size()
+    new_game(wider, 1, leader)
+    assert _advance_jit._cache_size() == before  # the body radius is traced: no new program
