@@ -82,19 +82,38 @@ def run_edge_job(
     extra: tuple[str, ...] = (),
 ) -> dict[str, list[float]]:
     """The edge task for LFG_edge ("LFG"), random and `extra` rows: each task's mean w_{i,r}."""
+    return run_edge_sweep_job(model_path, n_tasks, seed, steps, [humans], horizon, extra)[0]
+
+
+def run_edge_sweep_job(
+    model_path: str,
+    n_tasks: int,
+    seed: int,
+    steps: int,
+    sweep: list[dict[str, Any]],
+    horizon: int,
+    extra: tuple[str, ...] = (),
+) -> list[dict[str, list[float]]]:
+    """`run_edge_job` under each preset of `sweep` (`HumanPreset.to_dict()`s), in one
+    process: the humans' and the game's numbers are traced, so presets of one structure
+    play and are scored by the programs the first one compiled. Returns, per preset in
+    order, what `run_edge_job` returns for it."""
+    import jax
+
     from lfg.experiments.edge import edge_policies, run_edge_task
     from lfg.experiments.tasks import _load
     from lfg.humans.presets import from_dict
 
     model = _load(model_path)
     pols = edge_policies(model, horizon, tuple(extra))
-    res = run_edge_task(
-        model, pols, n_tasks=n_tasks, seed=seed, steps=steps, humans=from_dict(humans)
-    )
-    import jax
-
-    jax.clear_caches()
-    return {k: v.w_ir.mean(axis=1).tolist() for k, v in res.items()}
+    out = []
+    for humans in sweep:
+        res = run_edge_task(
+            model, pols, n_tasks=n_tasks, seed=seed, steps=steps, humans=from_dict(humans)
+        )
+        out.append({k: v.w_ir.mean(axis=1).tolist() for k, v in res.items()})
+    jax.clear_caches()  # as a cell job: the next job's programs start from the disk cache
+    return out
 
 
 def collect(keys: list[tuple], results: list[dict], edge: dict[str, list[float]]) -> dict:
@@ -339,6 +358,7 @@ __all__ = [
     "get_setting",
     "refresh_verdicts",
     "run_edge_job",
+    "run_edge_sweep_job",
     "verdicts",
     "with_setting",
 ]

@@ -812,6 +812,11 @@ def _job_costs(jobs: list[tuple]) -> list[float]:
     return costs
 
 
+# A sweep's edge task in this many jobs (of a share of its presets each): one per worker
+# of this machine's two, so neither waits for the other's presets.
+EDGE_SWEEP_JOBS = 2
+
+
 def _edge_cost(args: tuple) -> float:
     """Rough cost of an edge job: (model, tasks, seed, steps, humans, k, extra rows)."""
     return 2.0 * max(1, int(args[1])) * (1 + len(args[6]))
@@ -870,28 +875,33 @@ def _sweep_design_jobs(
     run: Run, design, sweep: list[dict[str, Any]]
 ) -> tuple[list, list[float], Any]:
     """The jobs of a claims design under each preset of a sweep (one structure of humans
-    and game): each cell job plays every preset in one program (`tasks.run_sweep_job`), the
-    edge task runs per preset. finish(results) -> the design's results per preset."""
+    and game): each cell job plays every preset in one program (`tasks.run_sweep_job`), and
+    `EDGE_SWEEP_JOBS` edge jobs play the edge task of a share of the presets each, one
+    compile for all (`claims.run_edge_sweep_job`). finish(results) -> the design's
+    results per preset."""
     from lfg.experiments import tasks
-    from lfg.experiments.claims import collect, design_runs, run_edge_job, verdicts
+    from lfg.experiments.claims import collect, design_runs, run_edge_sweep_job, verdicts
 
     path = run.model_path("3p")
     runs, keys = design_runs(design)
     jobs, members = tasks.group_runs(runs, path, run.cfg.horizon, run.cfg.sizes.max_steps, None)
+    n_edge = min(EDGE_SWEEP_JOBS, len(sweep))
+    shares = [sweep[i::n_edge] for i in range(n_edge)]  # preset k in share k % n_edge
     edges = [
-        (path, design.edge_tasks, design.seed, run.cfg.sizes.max_steps, h, run.cfg.horizon,
-         design.edge_rows)
-        for h in sweep
+        (path, design.edge_tasks, design.seed, run.cfg.sizes.max_steps, share,
+         run.cfg.horizon, design.edge_rows)
+        for share in shares
     ]  # fmt: skip
     # The sweep replaces the jobs' one preset (their last argument).
     calls = [(tasks.run_sweep_job, (*j[:-1], sweep)) for j in jobs]
-    calls += [(run_edge_job, e) for e in edges]
+    calls += [(run_edge_sweep_job, e) for e in edges]
     # Rough: a sweep job compiles once and plays P presets' games.
     costs = [c * (0.5 + 0.5 * len(sweep)) for c in _job_costs(jobs)]
-    costs += [_edge_cost(e) for e in edges]
+    costs += [_edge_cost(e) * (0.5 + 0.5 * len(e[4])) for e in edges]
 
     def finish(results: list[Any]) -> list[dict[str, Any]]:
-        played, edge_results = results[: len(jobs)], results[len(jobs) :]
+        played, edge_shares = results[: len(jobs)], results[len(jobs) :]
+        edge_results = [edge_shares[k % n_edge][k // n_edge] for k in range(len(sweep))]
         out = []
         for k, edge_k in enumerate(edge_results):
             point = collect(keys, tasks.ungroup(members, [r[k] for r in played]), edge_k)

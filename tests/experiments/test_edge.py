@@ -23,3 +23,29 @@ def test_edge_scores_are_the_same_after_a_workers_round_trip():
         assert r.w_ir.flags.c_contiguous
         np.testing.assert_array_equal(r.w_ir.mean(axis=1), back.w_ir.mean(axis=1))
         assert r.mean == back.mean
+
+
+def test_an_edge_sweep_job_gives_each_preset_its_own_jobs_result_and_compiles_once():
+    import jax
+
+    from lfg.experiments.claims import run_edge_job, run_edge_sweep_job
+    from lfg.experiments.compile_clock import compile_seconds, seconds_since
+    from lfg.humans.presets import load_humans
+
+    path = str(shipped_model_path("3p"))
+    base = load_humans("default").to_dict()
+    # The lone edge human walks to its goal: the field's weights show after some steps.
+    sweep = [base, {**base, "theta_goal": 0.2, "theta_crowd": 0.8, "body_radius": 6.0}]
+    args = (path, 2, 1, 100)
+    alone = [run_edge_job(*args, h, 4) for h in sweep]
+    before = compile_seconds()
+    together = run_edge_sweep_job(*args, sweep, 4)
+    assert together == alone and together[0] != together[1]
+    # The second preset plays and is scored by the first one's programs: a sweep of one
+    # preset costs about as much compiling as the sweep of two.
+    two = sum(seconds_since(before).values())
+    jax.clear_caches()
+    before = compile_seconds()
+    run_edge_sweep_job(*args, sweep[:1], 4)
+    one = sum(seconds_since(before).values())
+    assert two < 1.5 * one, (two, one)

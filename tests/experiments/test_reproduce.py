@@ -130,6 +130,11 @@ def fake_edge_job(model, n_tasks, seed, steps, humans, k, extra=()):
     return out
 
 
+def fake_edge_sweep_job(model, n_tasks, seed, steps, sweep, k, extra=()):
+    """`run_edge_sweep_job` made of `fake_edge_job`s."""
+    return [fake_edge_job(model, n_tasks, seed, steps, h, k, extra) for h in sweep]
+
+
 def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, monkeypatch):
     import lfg.experiments.claims as claims
     import lfg.experiments.tasks as tasks
@@ -137,6 +142,7 @@ def test_claims_ablations_and_sensitivity_sections_fill_one_report(tmp_path, mon
     monkeypatch.setattr(tasks, "run_cell_job", fake_cell_job)
     monkeypatch.setattr(tasks, "run_sweep_job", fake_sweep_job)
     monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
+    monkeypatch.setattr(claims, "run_edge_sweep_job", fake_edge_sweep_job)
     sizes = replace(TINY, claims_edge_tasks=5, claims_adversarial_games=8)
     cfg = ReproduceConfig(out=tmp_path, use_shipped_model=True, sizes_override=sizes)
     res = reproduce(cfg, ("ablations", "claims"))
@@ -173,6 +179,7 @@ def test_claims_presets_of_one_structure_play_as_one_sweep(tmp_path, monkeypatch
     monkeypatch.setattr(tasks, "run_cell_job", fake_cell_job)
     monkeypatch.setattr(tasks, "run_sweep_job", fake_sweep_job)
     monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
+    monkeypatch.setattr(claims, "run_edge_sweep_job", fake_edge_sweep_job)
     # Only a number differs from the default: one structure, one sweep of two.
     mine = tmp_path / "mine.json"
     h = claims.with_setting(load_humans("default").to_dict(), "follow_goal_share", 0.4)
@@ -222,6 +229,7 @@ def test_the_runs_own_model_is_checked_on_the_tables_and_ablations_reuse_their_r
 
     monkeypatch.setattr(tasks, "run_cell_job", counting_job)
     monkeypatch.setattr(claims, "run_edge_job", fake_edge_job)
+    monkeypatch.setattr(claims, "run_edge_sweep_job", fake_edge_sweep_job)
     sizes = replace(TINY, claims_presets=("default",))
     run = Run(ReproduceConfig(out=tmp_path, use_shipped_model=True, sizes_override=sizes))
     pols = {

@@ -77,18 +77,15 @@ def test_run_cell_gives_the_same_outcomes_with_and_without_lanes(monkeypatch):
     laned = []
     monkeypatch.setattr(tasks, "play_lanes", lambda *a, **k: laned.append(1) or play_lanes(*a, **k))
     cell = CellSpec("cooperative", 4, 3, 8, 11, 400)
-    robots = {
-        "lead": make_policy("lead_from_ahead", "cooperative"),
-        "lfg": make_policy("LFG_influential_pursuer", "cooperative", tiny_params()),
-    }
+    # One robot: lanes against whole play of each robot kind is test_lanes_end_every_game.
+    robots = {"lfg": make_policy("LFG_influential_pursuer", "cooperative", tiny_params())}
     a = run_cell(cell, robots, lanes=2)  # 8 games: at least 3 per lane
-    assert len(laned) == 2
+    assert len(laned) == 1
     b = run_cell(cell, robots, lanes=None)
     run_cell(cell, robots, lanes=4)  # 2 games per lane: too few to gain, played whole
-    assert len(laned) == 2
-    for name in robots:
-        for f in ("game_time", "success", "captured"):
-            np.testing.assert_array_equal(getattr(a[name], f), getattr(b[name], f))
+    assert len(laned) == 1
+    for f in ("game_time", "success", "captured"):
+        np.testing.assert_array_equal(getattr(a["lfg"], f), getattr(b["lfg"], f))
     assert a["lfg"].trajectory is None
-    kept = run_cell(cell, {"lead": robots["lead"]}, keep_trajectories=True, lanes=2)
-    assert kept["lead"].trajectory is not None  # trajectories: played whole, not in lanes
+    kept = run_cell(cell, robots, keep_trajectories=True, lanes=2)
+    assert kept["lfg"].trajectory is not None  # trajectories: played whole, not in lanes
