@@ -13,7 +13,7 @@ import numpy as np
 
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
-from lfg.game.lanes import LANES, lane_period, play_lanes
+from lfg.game.lanes import LANES, lane_period, play_lanes, play_sweep_lanes
 from lfg.game.params import stack_settings, structure
 from lfg.game.rollout import Trajectory, play, play_sweep
 from lfg.game.task import TaskSpec, draw_games
@@ -108,14 +108,20 @@ def run_cell(
 
 
 def run_cell_sweep(
-    cell: CellSpec, policies: dict[str, Any], presets: list[HumanPreset]
+    cell: CellSpec,
+    policies: dict[str, Any],
+    presets: list[HumanPreset],
+    lanes: int | None = LANES,
 ) -> list[dict[str, PolicyOutcome]]:
     """Every policy on the same games of `cell` under each preset of a sweep, each policy
     in one compiled program for all presets (`lfg.game.rollout.play_sweep`).
 
     presets: human models of one structure (only their numbers differ) whose games have
     one structure too: their body radii may differ, but all are 0 (bodies off) or none
-    is. Returns, per preset in order, what `run_cell` returns without lanes.
+    is. lanes: at most this many lanes per preset (`lfg.game.lanes.play_sweep_lanes`:
+    the same outcomes), and at most one per `LANE_GAMES` games; a cell of fewer than two
+    lanes' games, models that cannot play in lanes, or None play every game to the end
+    of the longest. Returns, per preset in order, what `run_cell` returns.
     """
     if not policies:
         raise LfgError("policies", "give at least one policy")
@@ -132,8 +138,14 @@ def run_cell_sweep(
     stack = stack_settings([p.humans for p in presets])
     state, task, k_play = initial_conditions(cell)
     out: list[dict[str, PolicyOutcome]] = [{} for _ in presets]
+    # Unlike a lone cell's, a sweep's games gain from lanes at 60 games a point: 4.4 x in
+    # 20 lanes (docs/reproduction.md), so a sweep fills lanes of LANE_GAMES games each.
+    n_lanes = min(lanes, cell.n_games // LANE_GAMES) if lanes else 0
     for name, policy in policies.items():
-        final = play_sweep(k_play, state, config, stack, policy, task=task)
+        if n_lanes >= 2 and lane_period(stack, policy) is not None:
+            final = play_sweep_lanes(k_play, state, config, stack, policy, task=task, lanes=n_lanes)
+        else:
+            final = play_sweep(k_play, state, config, stack, policy, task=task)
         captured = np.asarray(final.first_captured)
         for k in range(len(presets)):
             out[k][name] = PolicyOutcome(

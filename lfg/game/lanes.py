@@ -35,7 +35,7 @@ import numpy as np
 
 from lfg.errors import LfgError, check_int
 from lfg.game.config import GameConfig
-from lfg.game.rollout import play_chunk, play_start
+from lfg.game.rollout import play_chunk, play_start, sweep_chunk, sweep_start
 from lfg.game.state import GameState
 from lfg.game.task import TaskSpec
 
@@ -83,15 +83,22 @@ def _take(leaves, axes, idx):
     ]
 
 
-@eqx.filter_jit
-def _gather(full, axes, idx):
-    """The games `idx` of `full` (one program, not one per leaf)."""
+def _gather_games(full, axes, idx):
+    """The games `idx` of `full`."""
     leaves, tree = jax.tree.flatten(full)
     return jax.tree.unflatten(tree, _take(leaves, axes, idx))
 
 
+# One program each, not one per leaf; the sweep's map them over its points.
+_gather = eqx.filter_jit(_gather_games)
+
+
 @eqx.filter_jit
-def _refill(lane, full, finals, axes, lane_game, replace, new_game):
+def _gather_points(full, axes, idx):
+    return jax.vmap(lambda f, i: _gather_games(f, axes, i))(full, idx)
+
+
+def _refill_games(lane, full, finals, axes, lane_game, replace, new_game):
     """Write the lanes' finished games into `finals` (G games, batch last; lane l holds
     game `lane_game[l]`) and start game `new_game[l]` in each lane l where `replace[l]`.
 
@@ -116,6 +123,46 @@ def _refill(lane, full, finals, axes, lane_game, replace, new_game):
     return jax.tree.unflatten(tree, out), finals
 
 
+_refill = eqx.filter_jit(_refill_games)
+
+
+@eqx.filter_jit
+def _refill_points(lane, full, finals, axes, lane_game, replace, new_game):
+    def one(lane, full, finals, lane_game, replace, new_game):
+        return _refill_games(lane, full, finals, axes, lane_game, replace, new_game)
+
+    return jax.vmap(one)(lane, full, finals, lane_game, replace, new_game)
+
+
+def _lane_chunk(state: GameState, humans: Any, robot: Any, lanes: int, chunk: int) -> int:
+    """Check what lanes need; the steps between refills (`chunk` rounded up to a multiple
+    of the models' `lane_period`)."""
+    if state.t.ndim != 1:
+        raise LfgError("state", "play_lanes takes a batch-last state with one batch axis")
+    check_int(lanes, "lanes")
+    check_int(chunk, "chunk")
+    period = lane_period(humans, robot)
+    if period is None:
+        raise LfgError(
+            "humans/robot",
+            "a model draws random numbers while playing or reads other games (its "
+            "lane_period is None): play it with `play`",
+        )
+    return -(-chunk // period) * period
+
+
+def _next_games(done: np.ndarray, lane_game: np.ndarray, nxt: int, g: int):
+    """Which lanes (of one batch) take the next unplayed games: (replace (L,) bool, the new
+    lane_game, the new next game index), lanes in order until the G games run out."""
+    lane_game = lane_game.copy()
+    replace = np.zeros(len(lane_game), bool)
+    for i in np.flatnonzero(done)[: max(0, g - nxt)]:
+        replace[i] = True
+        lane_game[i] = nxt
+        nxt += 1
+    return replace, lane_game, nxt
+
+
 def play_lanes(
     key: jax.Array,
     state: GameState,
@@ -133,18 +180,7 @@ def play_lanes(
     chunk: steps between refills, rounded up to a multiple of the models' `lane_period`.
     Raises `LfgError` if a model cannot play in lanes.
     """
-    if state.t.ndim != 1:
-        raise LfgError("state", "play_lanes takes a batch-last state with one batch axis")
-    check_int(lanes, "lanes")
-    check_int(chunk, "chunk")
-    period = lane_period(humans, robot)
-    if period is None:
-        raise LfgError(
-            "humans/robot",
-            "a model draws random numbers while playing or reads other games (its "
-            "lane_period is None): play it with `play`",
-        )
-    chunk = -(-chunk // period) * period
+    chunk = _lane_chunk(state, humans, robot, lanes, chunk)
     g = int(state.t.shape[0])
     # The same keys and start memories as `play`, for the whole batch at once.
     start = play_start(key, state, config, humans, robot, task=task)
@@ -180,13 +216,73 @@ def play_lanes(
         done = np.asarray(s.done)
         if not (done & ~written).any():
             continue
-        held = lane_game.copy()
-        replace = np.zeros(n_lanes, bool)
-        for i in np.flatnonzero(done)[: max(0, g - nxt)]:
-            replace[i] = True
-            lane_game[i] = nxt
-            nxt += 1
+        held = lane_game
+        replace, lane_game, nxt = _next_games(done, lane_game, nxt, g)
         lane, finals = _refill(
+            lane, full, finals, axes, jnp.asarray(held), jnp.asarray(replace),
+            jnp.asarray(lane_game),
+        )  # fmt: skip
+        written = done & ~replace
+        if written.all():
+            return finals
+
+
+def play_sweep_lanes(
+    key: jax.Array,
+    state: GameState,
+    config: GameConfig,
+    humans: Any,
+    robot: Any = None,
+    task: TaskSpec | None = None,
+    lanes: int = LANES,
+    chunk: int = 10,
+) -> GameState:
+    """`lfg.game.rollout.play_sweep` in lanes: each of the P points plays its G games in
+    `lanes` lanes of its own, all points in one compiled program, and a point's finished
+    game's lane takes that point's next game. Returns the (P,)-leading final states of
+    `play_sweep` (but for `agent_vel`, as `play_lanes`); the models must allow lanes.
+    """
+    chunk = _lane_chunk(state, humans, robot, lanes, chunk)
+    g = int(state.t.shape[0])
+    start = sweep_start(key, state, config, humans, robot, task)
+    key, task = start.key, start.task
+    full = (start.states, start.hstate, start.rstate)
+    n_points = int(start.states.t.shape[0])
+    # A leaf's game axis, read on one point's trees (as `play_lanes` reads them).
+    one = jax.tree.map(lambda x: x[0], full)
+    grown = _grown(state, g + 1)
+    point = jax.tree.map(lambda x: x[0], humans)
+    game = config if start.config_axis is None else jax.tree.map(lambda x: x[0], config)
+    probe = (
+        grown,
+        jax.eval_shape(lambda s: point.init(key, s, game), grown),
+        None
+        if robot is None
+        else jax.eval_shape(lambda s, t: robot.init(key, s, game, t), grown, _grown(task, g + 1)),
+    )
+    axes = _batch_axes(one, probe)
+
+    n_lanes = min(lanes, g)
+    lane_game = np.tile(np.arange(n_lanes), (n_points, 1))  # (P, L)
+    lane = _gather_points(full, axes, jnp.asarray(lane_game))
+    finals = start.states
+    nxt = [n_lanes] * n_points
+    written = np.zeros((n_points, n_lanes), bool)
+    while True:
+        s, h, r = lane
+        key, s, h, r = sweep_chunk(
+            key, s, h, r, humans, start.robot, start.config, chunk, start.config_axis
+        )
+        lane = (s, h, r)
+        done = np.asarray(s.done)  # (P, L)
+        if not (done & ~written).any():
+            continue
+        held = lane_game
+        replace = np.zeros_like(written)
+        lane_game = lane_game.copy()
+        for p in range(n_points):
+            replace[p], lane_game[p], nxt[p] = _next_games(done[p], held[p], nxt[p], g)
+        lane, finals = _refill_points(
             lane, full, finals, axes, jnp.asarray(held), jnp.asarray(replace),
             jnp.asarray(lane_game),
         )  # fmt: skip

@@ -163,7 +163,7 @@ def play(
 
 
 @eqx.filter_jit
-def _sweep_chunk(
+def sweep_chunk(
     key, state, hstate, rstate, humans, robot, config: GameConfig, n_steps: int, config_axis
 ):
     """`n_steps` team steps of every game under each of P settings (leading axes (P,) on
@@ -198,25 +198,33 @@ def _stacked_points(tree: Any, name: str) -> int | None:
     raise LfgError(name, "play_sweep takes settings stacked by stack_settings")
 
 
-def play_sweep(
+class SweepStart(NamedTuple):
+    """What a sweep starts from (`play_sweep`, `lfg.game.lanes.play_sweep_lanes`): the play
+    key, the task, every point's state and memories (leading (P,) axes), the traced
+    humans, robot and game settings, and `config_axis` (0: one game setting per point,
+    None: one for all)."""
+
+    key: jax.Array
+    task: TaskSpec
+    states: GameState
+    hstate: Any
+    rstate: Any
+    humans: Any
+    robot: Any
+    config: GameConfig
+    config_axis: int | None
+
+
+def sweep_start(
     key: jax.Array,
     state: GameState,
     config: GameConfig,
     humans: Any,
     robot: Any = None,
     task: TaskSpec | None = None,
-    chunk: int = 100,
-) -> GameState:
-    """The final states of every game of `state` under each of P settings of one
-    structure, in one compiled program (a sweep).
-
-    humans: settings stacked by `lfg.game.params.stack_settings` (parameters of shape
-    (P,)). config: one `GameConfig` for every point, or P of one structure stacked the same
-    way (body radii other than 0, speeds, radii; the counts are the state's). Every point
-    plays the same games with the same keys as `play` would give it (paired), so the point
-    k of the result is `play(key, state, config_k, humans_k, ...).final` up to the rounding
-    of a batched program. Returns a `GameState` with a leading (P,) axis.
-    """
+) -> SweepStart:
+    """Check a sweep's settings (see `play_sweep`), split `key` as `play_start` does and
+    start every point's memories as `play` would start them."""
     n_points = _stacked_points(humans, "humans")
     if n_points is None:
         raise LfgError("humans", "play_sweep takes settings stacked by stack_settings")
@@ -240,12 +248,37 @@ def play_sweep(
         rstate = per_point(robot.init(kr, state, config, task))
     else:
         rstate = jax.vmap(lambda c: robot.init(kr, state, c, task))(game)
-    states, robot = per_point(state), traced(robot)
+    return SweepStart(
+        key, task, per_point(state), hstate, rstate, humans, traced(robot), game, axis
+    )
+
+
+def play_sweep(
+    key: jax.Array,
+    state: GameState,
+    config: GameConfig,
+    humans: Any,
+    robot: Any = None,
+    task: TaskSpec | None = None,
+    chunk: int = 100,
+) -> GameState:
+    """The final states of every game of `state` under each of P settings of one
+    structure, in one compiled program (a sweep).
+
+    humans: settings stacked by `lfg.game.params.stack_settings` (parameters of shape
+    (P,)). config: one `GameConfig` for every point, or P of one structure stacked the same
+    way (body radii other than 0, speeds, radii; the counts are the state's). Every point
+    plays the same games with the same keys as `play` would give it (paired), so the point
+    k of the result is `play(key, state, config_k, humans_k, ...).final` up to the rounding
+    of a batched program. Returns a `GameState` with a leading (P,) axis.
+    """
+    start = sweep_start(key, state, config, humans, robot, task)
+    key, states, hstate, rstate = start.key, start.states, start.hstate, start.rstate
     left = config.max_steps - int(jnp.min(state.t))
     while left > 0 and not bool(jnp.all(states.done)):
         n = min(chunk, left)
-        key, states, hstate, rstate = _sweep_chunk(
-            key, states, hstate, rstate, humans, robot, game, n, axis
+        key, states, hstate, rstate = sweep_chunk(
+            key, states, hstate, rstate, humans, start.robot, start.config, n, start.config_axis
         )
         left -= n
     return states

@@ -119,3 +119,25 @@ def test_a_sweep_over_body_radii_plays_each_preset_as_its_own_cell():
         alone = run_cell(cell, policies, p, lanes=None)["r"]
         same = np.asarray(point["r"].game_time) == np.asarray(alone.game_time)
         assert same.sum() >= 3, (point["r"].game_time, alone.game_time)
+
+
+def test_a_sweep_plays_in_lanes_with_the_same_outcomes(monkeypatch):
+    import lfg.experiments.tasks as tasks
+    from lfg.game.lanes import play_sweep_lanes
+    from lfg.humans.presets import load_humans
+
+    laned = []
+    monkeypatch.setattr(
+        tasks, "play_sweep_lanes", lambda *a, **k: laned.append(1) or play_sweep_lanes(*a, **k)
+    )
+    base = load_humans(None)
+    presets = [base, dataclasses.replace(base, body_radius=6.0)]
+    cell = CellSpec("adversarial", 3, 2, 6, 11, 300)
+    policies = {"lead": make_policy("lead_from_ahead", "adversarial")}
+    a = tasks.run_cell_sweep(cell, policies, presets, lanes=2)  # 6 games: 3 per lane
+    assert laned == [1]
+    b = tasks.run_cell_sweep(cell, policies, presets, lanes=None)
+    assert laned == [1]
+    for pa, pb in zip(a, b, strict=True):
+        for f in ("game_time", "success", "captured"):
+            np.testing.assert_array_equal(getattr(pa["lead"], f), getattr(pb["lead"], f))

@@ -89,3 +89,26 @@ def test_run_cell_gives_the_same_outcomes_with_and_without_lanes(monkeypatch):
     assert a["lfg"].trajectory is None
     kept = run_cell(cell, robots, keep_trajectories=True, lanes=2)
     assert kept["lfg"].trajectory is not None  # trajectories: played whole, not in lanes
+
+
+def test_a_sweep_in_lanes_ends_every_game_of_every_point_as_the_sweep_does():
+    from dataclasses import replace
+
+    from lfg.game.lanes import play_sweep_lanes
+    from lfg.game.params import stack_settings
+    from lfg.game.rollout import play_sweep
+
+    humans, config, state, task, key = _cell("adversarial", games=8, max_steps=300)
+    points = [humans, replace(humans, follow_goal_share=0.25), replace(humans, theta_goal=0.9)]
+    configs = stack_settings([config, replace(config, body_radius=6.0), config])
+    robot = make_policy("lead_from_ahead", "adversarial")
+    stack = stack_settings(points)
+    want = play_sweep(key, state, configs, stack, robot, task=task)
+    got = play_sweep_lanes(key, state, configs, stack, robot, task=task, lanes=3)
+    t = np.asarray(want.t)
+    assert t.shape == (3, 8) and len(set((t // 10).ravel().tolist())) > 3
+    assert len({tuple(row) for row in t.tolist()}) > 1  # the points play differently
+    for f in FIELDS:
+        np.testing.assert_array_equal(np.asarray(getattr(got, f)), np.asarray(getattr(want, f)), f)
+    with pytest.raises(LfgError, match="lane_period"):
+        play_sweep_lanes(key, state, configs, stack, make_policy("random", "adversarial"))
