@@ -54,6 +54,25 @@ def _one_compile_cache_for_the_run(tmp_path_factory):
         jax.config.update("jax_persistent_cache_min_compile_time_secs", float(secs))
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _free_compiled_programs():
+    """Each test module's compiled programs are freed when it ends.
+
+    Every XLA:CPU program holds memory maps of its own. A worker that kept all of its
+    programs reached the kernel's limit (`vm.max_map_count`, 65,530 here) three quarters
+    into a whole run and crashed inside XLA, compiling or serialising the next program
+    (measured: one worker of tests/planning and tests/humans alone held 45,000 maps).
+    The run's shared compile cache serves later modules the programs worth keeping.
+    """
+    yield
+    import gc
+
+    import jax
+
+    jax.clear_caches()
+    gc.collect()
+
+
 @pytest.fixture
 def cold_compiles(monkeypatch):
     """For a test that measures compiling: the shared compile cache is off in the test
