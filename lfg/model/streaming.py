@@ -294,8 +294,10 @@ def rows_after_variants(
     prev_pos, prev_present = fv(state.prev_pos), fv(state.prev_present)
     inv = jnp.asarray(full_to_candidate(n_a, n_m))
     w = jnp.broadcast_to(state.w, (n_v,) + state.w.shape).reshape((n_v * n_g,) + state.w.shape[1:])
-    for s in range(s_obs):
-        p = jnp.where(present_v[..., None], agent_pos[s].reshape(n_v * n_g, n_a, 2), 0.0)
+
+    def observe(carry, pos_s, valid_s, first):
+        h1, c1, h2, c2, w, prev_pos, prev_present = carry
+        p = jnp.where(present_v[..., None], pos_s.reshape(n_v * n_g, n_a, 2), 0.0)
         prev = jnp.where(prev_present[..., None], prev_pos, p)
         args = (cfg.features, cfg.downsample, p, prev, present_v, goals_v, alive_v)
         mine = build_pairs(*args, rows_v)  # (N * G, R, C) every variant (cheap)
@@ -306,7 +308,8 @@ def rows_after_variants(
             x_pe.append(robot.x_pe[:, 0])
         x_pp = [mine.x_pp[:n_g, :, :-1], jnp.concatenate(var_pp, 1)]
         x1, x2 = params.norm.apply(PairInputs(cat(x_pp), None, cat(x_pe), None))
-        first = s == 0  # every variant's rows start from the same state: shared W_h h
+        # At the first observation every variant's rows start from the same state: shared
+        # W_h h.
         h1n, c1n = _gates(net.pp, x1, h1, c1, hp_v[0] if first else None)
         h2n, c2n = _gates(net.pe, x2, h2, c2, hp_v[1] if first and agent_row else None)
         l1 = h1n @ net.head_pp + net.bias[0]
@@ -337,8 +340,23 @@ def rows_after_variants(
             w_f = jnp.where(t >= 0, jnp.take_along_axis(w_c, jnp.maximum(t, 0), -1), 0.0)
             w_new = w_new.at[jnp.arange(n_v * n_g)[:, None], f].set(w_f)
         new = (h1n, c1n, h2n, c2n, w_new, p, present_v)
-        old = (h1, c1, h2, c2, w, prev_pos, prev_present)
-        if valid[s] is not True:  # an observation the horizon may not reach
-            new = tuple(jnp.where(valid[s], a, b) for a, b in zip(new, old, strict=True))
-        h1, c1, h2, c2, w, prev_pos, prev_present = new
+        if valid_s is not True:  # an observation the horizon may not reach
+            new = tuple(jnp.where(valid_s, a, b) for a, b in zip(new, carry, strict=True))
+        return new
+
+    carry = (h1, c1, h2, c2, w, prev_pos, prev_present)
+    if s_obs:
+        carry = observe(carry, agent_pos[0], valid[0], True)
+    if s_obs > 1:
+        # The later observations are one program, looped: unrolled, they were most of the
+        # planner's compiled size (and of its compile time).
+        rest = valid[1:]
+        if all(v is True for v in rest):
+            body = lambda c, x: (observe(c, x, True, False), None)  # noqa: E731
+            carry, _ = jax.lax.scan(body, carry, agent_pos[1:])
+        else:
+            body = lambda c, x: (observe(c, x[0], x[1], False), None)  # noqa: E731
+            ok = jnp.stack([jnp.asarray(v, bool) for v in rest])
+            carry, _ = jax.lax.scan(body, carry, (agent_pos[1:], ok))
+    w = carry[4]
     return w.reshape((n_v, n_g) + w.shape[1:])

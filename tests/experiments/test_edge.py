@@ -29,7 +29,7 @@ def test_an_edge_sweep_job_gives_each_preset_its_own_jobs_result_and_compiles_on
     import jax
 
     from lfg.experiments.claims import run_edge_job, run_edge_sweep_job
-    from lfg.experiments.compile_clock import compile_seconds, seconds_since
+    from lfg.experiments.compile_clock import traces
     from lfg.humans.presets import load_humans
 
     path = str(shipped_model_path("3p"))
@@ -38,14 +38,15 @@ def test_an_edge_sweep_job_gives_each_preset_its_own_jobs_result_and_compiles_on
     sweep = [base, {**base, "theta_goal": 0.2, "theta_crowd": 0.8, "body_radius": 6.0}]
     args = (path, 2, 1, 100)
     alone = [run_edge_job(*args, h, 4) for h in sweep]
-    before = compile_seconds()
+    before = traces()
     together = run_edge_sweep_job(*args, sweep, 4)
     assert together == alone and together[0] != together[1]
-    # The second preset plays and is scored by the first one's programs: a sweep of one
-    # preset costs about as much compiling as the sweep of two.
-    two = sum(seconds_since(before).values())
+    # The second preset plays and is scored by the first one's programs: a sweep of two
+    # presets traces no more programs than the sweep of one. (Counted, not timed: compile
+    # seconds depend on the machine's load and on the run's compile cache.)
+    two = traces() - before
     jax.clear_caches()
-    before = compile_seconds()
+    before = traces()
     run_edge_sweep_job(*args, sweep[:1], 4)
-    one = sum(seconds_since(before).values())
-    assert two < 1.5 * one, (two, one)
+    one = traces() - before
+    assert 0 < two <= one, (two, one)
