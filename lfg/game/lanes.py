@@ -163,6 +163,51 @@ def _next_games(done: np.ndarray, lane_game: np.ndarray, nxt: int, g: int):
     return replace, lane_game, nxt
 
 
+def _memory_axes(
+    full: Any, state: GameState, config: GameConfig, humans: Any, robot: Any, task: TaskSpec
+) -> tuple[int | None, ...]:
+    """The game axis of each leaf of `full` = (state, hstate, rstate) of the G games of
+    `state` (None: a leaf shared by the batch), read off the models' memories for G + 1."""
+    g = int(state.t.shape[0])
+    grown = _grown(state, g + 1)
+    key = jax.random.key(0)  # shapes only
+    probe = (
+        grown,
+        jax.eval_shape(lambda s: humans.init(key, s, config), grown),
+        None
+        if robot is None
+        else jax.eval_shape(lambda s, t: robot.init(key, s, config, t), grown, _grown(task, g + 1)),
+    )
+    return _batch_axes(full, probe)
+
+
+def _lanes_loop(advance, refill, key, lane, finals, lane_game: np.ndarray, g: int):
+    """Step the lanes until every game has ended; returns `finals`.
+
+    lane_game: (P, L) the game each lane of each of P batches holds (games 0..L-1 first);
+    advance(key, lane) -> (key, lane) plays one chunk; refill(lane, finals, held, replace,
+    new) -> (lane, finals) writes the finished games held (P, L) and starts game new[p, l]
+    where replace[p, l]. Each batch's lanes take its next games, in lane order.
+    """
+    n_points, n_lanes = lane_game.shape
+    nxt = [n_lanes] * n_points
+    written = np.zeros(lane_game.shape, bool)  # the lane's game is done and in `finals`
+    while True:
+        key, lane = advance(key, lane)
+        done = np.asarray(lane[0].done).reshape(lane_game.shape)
+        if not (done & ~written).any():
+            continue
+        held = lane_game
+        replace = np.zeros_like(written)
+        lane_game = lane_game.copy()
+        for p in range(n_points):
+            replace[p], lane_game[p], nxt[p] = _next_games(done[p], held[p], nxt[p], g)
+        lane, finals = refill(lane, finals, held, replace, lane_game)
+        written = done & ~replace
+        if written.all():
+            return finals
+
+
 def play_lanes(
     key: jax.Array,
     state: GameState,
@@ -184,47 +229,22 @@ def play_lanes(
     g = int(state.t.shape[0])
     # The same keys and start memories as `play`, for the whole batch at once.
     start = play_start(key, state, config, humans, robot, task=task)
-    kh, kr, key, task, hstate, rstate = (
-        start.kh,
-        start.kr,
-        start.key,
-        start.task,
-        start.hstate,
-        start.rstate,
-    )
-    full = (state, hstate, rstate)
-    grown = _grown(state, g + 1)
-    probe = (
-        grown,
-        jax.eval_shape(lambda s: humans.init(kh, s, config), grown),
-        None
-        if robot is None
-        else jax.eval_shape(lambda s, t: robot.init(kr, s, config, t), grown, _grown(task, g + 1)),
-    )
-    axes = _batch_axes(full, probe)
+    full = (state, start.hstate, start.rstate)
+    axes = _memory_axes(full, state, config, humans, robot, start.task)
+    lane_game = np.arange(min(lanes, g))[None]  # (1, L)
 
-    n_lanes = min(lanes, g)
-    lane_game = np.arange(n_lanes)
-    lane = _gather(full, axes, jnp.asarray(lane_game))
-    finals = state
-    nxt = n_lanes
-    written = np.zeros(n_lanes, bool)  # the lane's game is done and in `finals`
-    while True:
-        s, h, r = lane
-        key, s, h, r, _ = play_chunk(key, s, h, r, start.humans, start.robot, start.config, chunk)
-        lane = (s, h, r)
-        done = np.asarray(s.done)
-        if not (done & ~written).any():
-            continue
-        held = lane_game
-        replace, lane_game, nxt = _next_games(done, lane_game, nxt, g)
-        lane, finals = _refill(
-            lane, full, finals, axes, jnp.asarray(held), jnp.asarray(replace),
-            jnp.asarray(lane_game),
+    def advance(key, lane):
+        key, s, h, r, _ = play_chunk(key, *lane, start.humans, start.robot, start.config, chunk)
+        return key, (s, h, r)
+
+    def refill(lane, finals, held, replace, new):
+        return _refill(
+            lane, full, finals, axes, jnp.asarray(held[0]), jnp.asarray(replace[0]),
+            jnp.asarray(new[0]),
         )  # fmt: skip
-        written = done & ~replace
-        if written.all():
-            return finals
+
+    lane = _gather(full, axes, jnp.asarray(lane_game[0]))
+    return _lanes_loop(advance, refill, start.key, lane, state, lane_game, g)
 
 
 def play_sweep_lanes(
@@ -245,47 +265,24 @@ def play_sweep_lanes(
     chunk = _lane_chunk(state, humans, robot, lanes, chunk)
     g = int(state.t.shape[0])
     start = sweep_start(key, state, config, humans, robot, task)
-    key, task = start.key, start.task
     full = (start.states, start.hstate, start.rstate)
     n_points = int(start.states.t.shape[0])
     # A leaf's game axis, read on one point's trees (as `play_lanes` reads them).
-    one = jax.tree.map(lambda x: x[0], full)
-    grown = _grown(state, g + 1)
-    point = jax.tree.map(lambda x: x[0], humans)
-    game = config if start.config_axis is None else jax.tree.map(lambda x: x[0], config)
-    probe = (
-        grown,
-        jax.eval_shape(lambda s: point.init(key, s, game), grown),
-        None
-        if robot is None
-        else jax.eval_shape(lambda s, t: robot.init(key, s, game, t), grown, _grown(task, g + 1)),
-    )
-    axes = _batch_axes(one, probe)
+    first = lambda tree: jax.tree.map(lambda x: x[0], tree)  # noqa: E731
+    game = config if start.config_axis is None else first(config)
+    axes = _memory_axes(first(full), state, game, first(humans), robot, start.task)
+    lane_game = np.tile(np.arange(min(lanes, g)), (n_points, 1))  # (P, L)
 
-    n_lanes = min(lanes, g)
-    lane_game = np.tile(np.arange(n_lanes), (n_points, 1))  # (P, L)
-    lane = _gather_points(full, axes, jnp.asarray(lane_game))
-    finals = start.states
-    nxt = [n_lanes] * n_points
-    written = np.zeros((n_points, n_lanes), bool)
-    while True:
-        s, h, r = lane
+    def advance(key, lane):
         key, s, h, r = sweep_chunk(
-            key, s, h, r, humans, start.robot, start.config, chunk, start.config_axis
+            key, *lane, humans, start.robot, start.config, chunk, start.config_axis
         )
-        lane = (s, h, r)
-        done = np.asarray(s.done)  # (P, L)
-        if not (done & ~written).any():
-            continue
-        held = lane_game
-        replace = np.zeros_like(written)
-        lane_game = lane_game.copy()
-        for p in range(n_points):
-            replace[p], lane_game[p], nxt[p] = _next_games(done[p], held[p], nxt[p], g)
-        lane, finals = _refill_points(
-            lane, full, finals, axes, jnp.asarray(held), jnp.asarray(replace),
-            jnp.asarray(lane_game),
-        )  # fmt: skip
-        written = done & ~replace
-        if written.all():
-            return finals
+        return key, (s, h, r)
+
+    def refill(lane, finals, held, replace, new):
+        return _refill_points(
+            lane, full, finals, axes, jnp.asarray(held), jnp.asarray(replace), jnp.asarray(new)
+        )
+
+    lane = _gather_points(full, axes, jnp.asarray(lane_game))
+    return _lanes_loop(advance, refill, start.key, lane, start.states, lane_game, g)

@@ -21,24 +21,9 @@ if TYPE_CHECKING:
 NO_KEYS = (STAY, 0, -1)
 
 
-@partial(jax.jit, static_argnums=(8, 9, 10, 11))
-def _advance_jit(
-    key,
-    state,
-    hstate,
-    rstate,
-    people,
-    h_arrays,
-    r_arrays,
-    c_arrays,
-    h_static,
-    r_static,
-    c_static,
-    n_people,
-):
-    humans = eqx.combine(h_arrays, h_static) if h_static is not None else None
-    robot = eqx.combine(r_arrays, r_static) if r_static is not None else None
-    config = eqx.combine(c_arrays, c_static)
+@partial(jax.jit, static_argnums=(6, 7))
+def _advance_jit(key, state, hstate, rstate, people, arrays, static, n_people):
+    humans, robot, config = eqx.combine(arrays, static)
     ts = team_step(key, state, hstate, rstate, humans, robot, config, people=people)
     new, acts, lead = ts.state, ts.action, ts.leader[n_people : config.n_humans]
     # Everything the server reads back, in one float32 vector: one device->host copy per
@@ -66,23 +51,8 @@ def advance(key, state, hstate, rstate, people, humans, robot, config, n_people)
     The game's numbers are traced (`traced(config)`): games of one structure, whatever
     their canvas, speeds or body radius, share one compiled step.
     """
-    h_arrays, h_static = eqx.partition(humans, eqx.is_array) if humans is not None else (None,) * 2
-    r_arrays, r_static = eqx.partition(robot, eqx.is_array) if robot is not None else (None,) * 2
-    c_arrays, c_static = eqx.partition(traced(config), eqx.is_array)
-    return _advance_jit(
-        key,
-        state,
-        hstate,
-        rstate,
-        people,
-        h_arrays,
-        r_arrays,
-        c_arrays,
-        h_static,
-        r_static,
-        c_static,
-        n_people,
-    )
+    arrays, static = eqx.partition((humans, robot, traced(config)), eqx.is_array)
+    return _advance_jit(key, state, hstate, rstate, people, arrays, static, n_people)
 
 
 class Stepped(NamedTuple):
