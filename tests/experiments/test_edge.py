@@ -42,11 +42,13 @@ def test_an_edge_sweep_job_gives_each_preset_its_own_jobs_result_and_compiles_on
     together = run_edge_sweep_job(*args, sweep, 4)
     assert together == alone and together[0] != together[1]
     # The second preset plays and is scored by the first one's programs: a sweep of two
-    # presets traces no more programs than the sweep of one. (Counted, not timed: compile
-    # seconds depend on the machine's load and on the run's compile cache.)
+    # presets traces about as many programs as the sweep of one, where programs of its own
+    # would double the count (measured 36-37 against 36: a small eager op or two may be
+    # traced again, depending on what ran before). Counted, not timed: compile seconds
+    # depend on the machine's load and on the run's compile cache.
     two = traces() - before
     jax.clear_caches()
     before = traces()
     run_edge_sweep_job(*args, sweep[:1], 4)
     one = traces() - before
-    assert 0 < two <= one, (two, one)
+    assert 0 < two < 1.25 * one, (two, one)
