@@ -95,13 +95,15 @@ def test_three_people_and_the_lfg_robot_play_the_adversarial_task_watched_live(t
 
     from .conftest import ADMIN
 
-    # Long enough that the game is still live at the live list's next poll (every 2 s).
-    steps = 120
+    # Long enough (10 s at 20 ticks a second) that the game is still live at the live
+    # list's next poll after the click, on a loaded 2-core machine too: at 120 steps the
+    # game once ended first in CI, and the list the test read back was empty.
+    steps = 200
     team = TeamConfig(
         people=3, robot="LFG_influential_pursuer", robot_task="adversarial", max_steps=steps
     )
-    # The live view's graph is compiled before the game starts: a 120-step game at 20 ticks a
-    # second may otherwise end before a slow machine has compiled it.
+    # The live view's graph is compiled before the game starts: a short game may otherwise
+    # end before a slow machine has compiled it.
     s = fast_settings(tmp_path, team=team, countdown_s=1.0, warm_live_view=True)
     with running_server(s) as base, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
@@ -121,16 +123,16 @@ def test_three_people_and_the_lfg_robot_play_the_adversarial_task_watched_live(t
             admin.click("#refresh")
             admin.wait_for_selector("#live-games button", timeout=30_000)
             # The list is polled every 2 s; its rows are kept, so the button clicked is the
-            # one shown, and it is the same button after the next poll.
+            # one shown, and it is the same button after the next poll. That poll is waited
+            # for first, while the game is surely live; the graph's arrows come after.
             admin.eval_on_selector("#live-games button", "b => { b.dataset.mark = 'kept'; }")
             t_listed = admin.text_content("#live-games tr td:nth-child(4)")
             admin.click("#live-games button")
-            # The live view draws the graph's arrows while the game runs.
-            admin.wait_for_selector("#live-canvas[data-arrows=shown]", timeout=60_000)
-            assert int(admin.get_attribute("#live-canvas", "data-edges")) > 0
-            t_seen = int(admin.get_attribute("#live-canvas", "data-t"))
             admin.wait_for_function(
-                "t => document.querySelector('#live-games tr td:nth-child(4)')?.textContent !== t",
+                """t => {
+                    const td = document.querySelector('#live-games tr td:nth-child(4)');
+                    return td !== null && td.textContent !== t;
+                }""",
                 arg=t_listed,
                 timeout=30_000,
             )
@@ -138,6 +140,10 @@ def test_three_people_and_the_lfg_robot_play_the_adversarial_task_watched_live(t
                 "#live-games button", "bs => bs.map(b => [b.dataset.mark || '', b.textContent])"
             )
             assert kept == [["kept", "watching"]], kept
+            # The live view draws the graph's arrows while the game runs.
+            admin.wait_for_selector("#live-canvas[data-arrows=shown]", timeout=60_000)
+            assert int(admin.get_attribute("#live-canvas", "data-edges")) > 0
+            t_seen = int(admin.get_attribute("#live-canvas", "data-t"))
             admin.screenshot(path=str(tmp_path / "live.png"))
             for page in pages:
                 page.wait_for_selector("body[data-phase=ended]", timeout=60_000)
