@@ -10,9 +10,20 @@ from lfg.errors import LfgError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("simulate", help="simulate assigned-leader games to a Parquet file")
-    p.add_argument("--players", type=int, required=True, help="agents per game (>= 1)")
-    p.add_argument("--goals", type=int, required=True, help="goals per game (>= 1)")
+    p = sub.add_parser(
+        "simulate",
+        help="simulate assigned-leader games (or a movement model's tracks) to a Parquet file",
+    )
+    p.add_argument(
+        "--movement",
+        default=None,
+        help="a movement model with known leaders instead of the game: couzin, "
+        "delayed_following, social_force (docs/movement-models.md); --players then sets "
+        "its slots per game (default: the model's)",
+    )
+    p.add_argument("--steps", type=int, default=None, help="movement model: steps per game")
+    p.add_argument("--players", type=int, default=None, help="agents per game (>= 1)")
+    p.add_argument("--goals", type=int, default=None, help="goals per game (>= 1; games only)")
     p.add_argument("--games", type=int, required=True, help="number of games (>= 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", required=True, help="output .parquet path")
@@ -57,6 +68,10 @@ def run(args: argparse.Namespace) -> int:
     from lfg.humans.presets import load_humans
 
     out = check_out(args.out, ".parquet")
+    if args.movement is not None:
+        return _run_movement(args, out)
+    if args.players is None or args.goals is None:
+        raise LfgError("players" if args.players is None else "goals", "is required for games")
     preset = load_humans(args.humans)
     humans = preset.assigned()
     if args.noise is not None:
@@ -85,6 +100,34 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"wrote {ds.n_games} games ({int(ds.length.sum())} timesteps, mean length "
         f"{ds.length.mean():.0f}) to {out} in {time.perf_counter() - t0:.1f} s "
+        f"(simulation {sim_s:.1f} s)"
+    )
+    return 0
+
+
+def _run_movement(args: argparse.Namespace, out: Path) -> int:
+    import jax
+
+    from lfg.data.movement import movement_model
+    from lfg.data.parquet import write_dataset
+
+    if args.movement == "assigned":
+        raise LfgError("movement", "the assigned-leader game is the default: drop --movement")
+    if args.goals is not None:
+        raise LfgError("goals", f"movement model {args.movement!r} has no goals")
+    settings = {}
+    if args.players is not None:
+        settings["n_agents"] = args.players
+    if args.steps is not None:
+        settings["n_steps"] = args.steps
+    model = movement_model(args.movement, **settings)
+    t0 = time.perf_counter()
+    ds = model.simulate(jax.random.key(args.seed), args.games)
+    sim_s = time.perf_counter() - t0
+    write_dataset(ds, out)
+    print(
+        f"wrote {ds.n_games} {args.movement} games ({int(ds.agent_present.sum())} "
+        f"agent-frames, {ds.n_agents} slots) to {out} in {time.perf_counter() - t0:.1f} s "
         f"(simulation {sim_s:.1f} s)"
     )
     return 0

@@ -19,7 +19,16 @@ UNKNOWN_LEADER = -1
 # Metadata keys that hold one entry per game (selected with the games). Other keys (e.g.
 # `goal_ids`, `offset`) describe the whole dataset, even when their length happens to be G.
 PER_GAME_META = frozenset(
-    {"groups", "ped_ids", "agent_ids", "game_t0", "times", "games", "window_start_s"}
+    {
+        "groups",
+        "ped_ids",
+        "agent_ids",
+        "game_t0",
+        "times",
+        "games",
+        "window_start_s",
+        "game_params",
+    }
 )
 
 

@@ -180,6 +180,10 @@ def _labelled(
     if exclude_robot:
         evaluated &= ~ds.is_robot.astype(bool)[None, :]
     in_mask = np.take_along_axis(mask, np.clip(label, 0, mask.shape[-1] - 1)[..., None], -1)[..., 0]
+    if ds.n_goals == 0:
+        # Goal-less labels name an initiator by its own index (lfg.graph.factions): that
+        # is always a possible answer, the one pruning gives as leader -1.
+        in_mask |= label == np.arange(ds.n_agents)
     return evaluated, in_mask
 
 
@@ -192,6 +196,7 @@ def _graph_counts(
     ws, present, mask = dataset_graphs(ds, w, g, t)
     label = ds.leader[g, t].astype(np.int64)  # (N, A)
     evaluated, in_mask = _labelled(ds, present, mask, label, exclude_robot)
+    own = np.arange(ds.n_agents)
     dropped = int((evaluated & ~in_mask).sum())
     # The configuration is fixed before dropping, so a captured goal at a game's last
     # step does not make that step a configuration of its own.
@@ -206,14 +211,18 @@ def _graph_counts(
     if not keep.any():
         return counts, dropped, 0, np.zeros(6)
     leader, _ = prune_present(ws, present, method, goals=False)
+    if ds.n_goals == 0:
+        leader_or_own = np.where((leader < 0) & present, own, leader)
+    else:
+        leader_or_own = leader
     fac = faction_counts(
         root_agent(leader, ds.n_agents),
-        initiators(leader, ds.n_agents),
+        initiators(leader_or_own, ds.n_agents),
         label,
         evaluated,
         ds.n_agents,
     )
-    hit = (leader == label) & evaluated
+    hit = (leader_or_own == label) & evaluated
     arg_hit = (ws.argmax(axis=-1) == label) & evaluated
     chance = np.where(evaluated, 1.0 / np.maximum(mask.sum(axis=-1), 1), 0.0)
     uniq, inv = _unique_rows(keys, ds.n_agents + ds.n_goals)

@@ -81,7 +81,7 @@ def _finish(logits: jax.Array, present: jax.Array, alive: jax.Array) -> jax.Arra
     """Logits (g, T, A, A + M) -> contract scores (masked softmax over the candidates).
 
     Absent followers get uniform rows over their candidates; rows without any candidate
-    the uniform row over the goals.
+    the uniform row over the goals (the zero row without goals: an initiator).
     """
     a, m = present.shape[-1], alive.shape[-1]
     mask = _mask(jnp, present, alive)
@@ -90,7 +90,7 @@ def _finish(logits: jax.Array, present: jax.Array, alive: jax.Array) -> jax.Arra
     top = lg.max(axis=-1, keepdims=True)
     e = jnp.where(mask, jnp.exp(lg - jnp.where(jnp.isfinite(top), top, 0.0)), 0.0)
     w = e / jnp.maximum(e.sum(axis=-1, keepdims=True), 1e-30)
-    fill = jnp.concatenate([jnp.zeros(a), jnp.full(m, 1.0 / m)]).astype(w.dtype)
+    fill = jnp.concatenate([jnp.zeros(a), jnp.full(m, 1.0 / max(m, 1))]).astype(w.dtype)
     return jnp.where(mask.any(axis=-1, keepdims=True), w, fill)
 
 

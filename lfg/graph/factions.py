@@ -4,7 +4,9 @@ Leader columns follow `Dataset.leader`: [0, A) agents, [A, A + M) goals, -1 unkn
 
 - An agent's *root* is the agent at the top of its chain of agent leaders, itself when
   its leader is a goal (`lfg.graph.inference.root_agent`).
-- An *initiator* is an agent whose leader is a goal, i.e. whose root is itself.
+- An *initiator* is an agent whose leader is a goal, i.e. whose root is itself. In data
+  without goals (M = 0: animals, crowds, `lfg.data.movement`) a label naming the agent
+  itself marks an initiator (it leads itself), and so does a pruned leader of -1.
 
 These are mFLICA's evaluation (SDM 2018: faction-assignment accuracy and initiator
 precision / recall / F-score), applied to any leader assignment. Counts are pooled over
@@ -67,20 +69,21 @@ class FactionAccuracy:
 
 
 def initiators(leader: Any, n_agents: int) -> np.ndarray:
-    """(..., A) leader columns -> (..., A) bool: the leader is a goal."""
-    return np.asarray(leader) >= n_agents
+    """(..., A) leader columns -> (..., A) bool: the leader is a goal or the agent itself."""
+    leader = np.asarray(leader)
+    return (leader >= n_agents) | (leader == np.arange(leader.shape[-1]))
 
 
 def true_roots(label: Any, n_agents: int) -> tuple[np.ndarray, np.ndarray]:
     """Ground-truth roots of labelled graphs.
 
     Args:
-        label: (N, A) int leader labels, -1 unknown (an unknown label ends a chain; a
-            label naming the agent itself counts as unknown).
+        label: (N, A) int leader labels, -1 unknown (an unknown label ends a chain); a
+            label naming the agent itself marks an initiator (data without goals).
 
     Returns:
-        root (N, A) int32 and known (N, A) bool: the chain's top agent follows a goal
-        (False when it is unknown or the chain runs into a cycle, root -1).
+        root (N, A) int32 and known (N, A) bool: the chain's top agent follows a goal or
+        leads itself (False when it is unknown or the chain runs into a cycle, root -1).
     """
     label = np.asarray(label, np.int64)
     clean = np.where((label >= 0) & (label != np.arange(label.shape[-1])), label, -1)
@@ -89,7 +92,7 @@ def true_roots(label: Any, n_agents: int) -> tuple[np.ndarray, np.ndarray]:
     except LfgError:  # labels with a cycle: the unchecked variant gives -1 on it
         root = np.asarray(root_agent_unchecked(clean, n_agents))
     top = np.take_along_axis(label, np.maximum(root, 0).astype(np.int64), axis=-1)
-    return root, (root >= 0) & (top >= n_agents)
+    return root, (root >= 0) & ((top >= n_agents) | (top == root))
 
 
 def faction_counts(

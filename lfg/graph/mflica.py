@@ -424,7 +424,12 @@ def _scores_kernel(
     # Tiers relative to the row's live goals keep the heading order among the goals.
     live = alive[:, :, None, :]
     any_live = live.any(axis=-1, keepdims=True)
-    top = jnp.where(any_live, jnp.where(live, goals, -jnp.inf).max(-1, keepdims=True), 0.0)
-    low = jnp.where(any_live, jnp.where(live, goals, jnp.inf).min(-1, keepdims=True), 0.0)
+    # initial= keeps the reductions defined without goals (M = 0), where the tiers are 0.
+    top = jnp.where(
+        any_live, jnp.where(live, goals, -jnp.inf).max(-1, keepdims=True, initial=-jnp.inf), 0.0
+    )
+    low = jnp.where(
+        any_live, jnp.where(live, goals, jnp.inf).min(-1, keepdims=True, initial=jnp.inf), 0.0
+    )
     agents = jnp.where(f >= sigma, top + 1.0 + f, low - 2.0 + f)
     return _finish(sharpness * jnp.concatenate([agents, goals], axis=-1), present, alive)

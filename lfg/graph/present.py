@@ -68,8 +68,9 @@ def restrict_to_candidates(
 
     A follower whose scores put no mass on its candidates gets the uniform row over
     them; a follower with no candidate at all (alone, every goal captured), the uniform
-    row over the goals -- or, with no goals (M = 0), an all-zero row (an initiator).
-    Every other row of the result sums to 1.
+    row over the goals. With no goals (M = 0) both keep the all-zero row instead: a
+    scorer that gives an agent no leader says it leads itself (an initiator). Every other
+    row of the result sums to 1.
 
     Args:
         w: (N, A, A + M) scores, finite and >= 0.
@@ -90,7 +91,7 @@ def restrict_to_candidates(
     s = ws.sum(axis=-1)
     bad = ~(s > 0)
     ws /= np.where(bad, 1.0, s)[..., None]
-    if bad.any():
+    if bad.any() and m > 0:
         n_cand = mask[bad].sum(axis=-1, keepdims=True)
         goals = np.concatenate([np.zeros(a), np.full(m, 1.0 / max(m, 1))]).astype(np.float32)
         ws[bad] = np.where(n_cand > 0, mask[bad] / np.maximum(n_cand, 1), goals)

@@ -42,6 +42,13 @@ def test_simulate_then_render(tmp_path, capsys):
             ["simulate", "--players", "2", "--goals", "1", "--games", "2", "--noise", "loud"],
             "noise",
         ),
+        (["simulate", "--goals", "1", "--games", "2"], "players"),
+        (["simulate", "--movement", "boids", "--games", "2"], "movement"),
+        (["simulate", "--movement", "couzin", "--goals", "2", "--games", "2"], "goals"),
+        (
+            ["simulate", "--movement", "delayed_following", "--players", "0", "--games", "2"],
+            "n_agents",
+        ),
     ],
 )
 def test_bad_simulate_input_exits_2_and_writes_nothing(tmp_path, capsys, argv, needle):

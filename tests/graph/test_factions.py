@@ -65,7 +65,15 @@ def test_rates_undefined_without_examples():
 
 
 def test_true_roots_of_bad_labels():
-    # Agent 0 labelled as its own leader; agents 2, 3 label each other (a cycle).
-    root, known = true_roots(np.array([[0, 0, 3, 2]]), A)
+    # Agents 2, 3 label each other (a cycle); agent 0 follows unknown.
+    root, known = true_roots(np.array([[-1, 0, 3, 2]]), A)
     assert known.tolist() == [[False, False, False, False]]
     assert root[0, 2:].tolist() == [-1, -1]
+
+
+def test_a_label_naming_the_agent_itself_marks_an_initiator():
+    # Goal-less data: 0 leads itself, 1 -> 0, 2 leads itself, 3 -> 2 -> itself.
+    label = np.array([[0, 0, 2, 2]])
+    root, known = true_roots(label, A)
+    assert root.tolist() == [[0, 0, 2, 2]] and known.all()
+    assert initiators(label, A).tolist() == [[True, False, True, False]]
