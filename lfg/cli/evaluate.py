@@ -76,7 +76,7 @@ def add_parser(sub) -> None:
 
 
 # The baselines of `lfg.graph.baselines.baseline_scorers` run beside the model.
-_BASELINES = ("heading", "directional_correlation", "mflica")
+_BASELINES = ("heading", "directional_correlation", "mflica", "front")
 
 
 def _scorers(model_spec: str | None) -> dict:

@@ -12,6 +12,8 @@ leadership scores of every follower at every timestep. Every scorer here obeys t
   evaluated; `lfg.experiments.evaluate` drops it before pruning);
 - a follower with no candidate at all (alone, every goal captured) gets the uniform row
   over all goals, so the row still sums to 1;
+- without goals (M = 0) a row may also be all zero: the scorer names no leader, the
+  follower leads itself (an initiator; `front_scores` does this for a group's front);
 - causal: w[:, t] uses only positions, presence and goal states at steps <= t, so every
   scorer can run online.
 
@@ -40,6 +42,7 @@ __all__ = [
     "baseline_scorers",
     "candidate_mask",
     "directional_correlation_scores",
+    "front_scores",
     "heading_scores",
     "heading_terms",
     "nearest_scores",
@@ -256,6 +259,80 @@ def _nearest_kernel(pos, present, goal_pos, alive, inv_dist: float) -> jax.Array
     return _finish(-_norm(d) * inv_dist, present, alive)
 
 
+@column_invariant
+def front_scores(
+    ds: Dataset, window: int = 10, reach: float = 3.0, sharpness: float = 2.0
+) -> np.ndarray:
+    """Front-of-group heuristic: a follower follows the agent furthest ahead of it in its
+    group; the group's front leads itself (without goals) or the goal it heads for.
+
+    With h_i the heading of `heading_scores` and s(t) the median nearest-neighbour
+    distance of the present agents (the group's spacing, so the rule has no units):
+    agent k is *ahead* of i when its projection a_ik = (p_k - p_i) . h_i / |h_i| is
+    positive and |p_k - p_i| <= reach * s(t). Among those,
+
+        logit_ik = sharpness * a_ik / s(t)
+
+    and a softmax. An agent with nobody ahead (or standing still) gets the zero row when
+    there are no goals (an initiator), else heading's goal logits.
+
+    Args:
+        window: steps of displacement that define the heading (>= 1).
+        reach: how far, in spacings, the group extends around a follower (> 0).
+        sharpness: weight of the lead distance in spacings (> 0).
+
+    Returns:
+        (G, T, A, A + M) float32 scores obeying the scores contract.
+    """
+    _check_ds(ds)
+    _check_positive(window, "window", integer=True)
+    _check_positive(reach, "reach")
+    _check_positive(sharpness, "sharpness")
+    return _run(
+        ds, _front_kernel, window=int(window), reach=float(reach), sharpness=float(sharpness)
+    )
+
+
+@partial(jax.jit, static_argnames=("window", "reach", "sharpness"))
+def _front_kernel(
+    pos: jax.Array,
+    present: jax.Array,
+    goal_pos: jax.Array,
+    alive: jax.Array,
+    window: int,
+    reach: float,
+    sharpness: float,
+) -> jax.Array:
+    a, m = present.shape[-1], alive.shape[-1]
+    motion, cos, dn = heading_terms(pos, present, goal_pos, window, 1.0)
+    pair = present[..., None, :] & present[..., :, None] & ~jnp.eye(a, dtype=bool)
+    nn = jnp.where(pair, dn[..., :a], jnp.inf).min(axis=-1)  # (g, T, A)
+    nn = jnp.where(present & jnp.isfinite(nn), nn, jnp.nan)
+    spacing = jnp.nan_to_num(jnp.nanmedian(nn, axis=-1), nan=1.0)  # (g, T)
+    spacing = jnp.maximum(spacing, _EPS)[..., None, None]
+    ahead = dn[..., :a] * cos[..., :a]
+    group = pair & (ahead > 0) & (dn[..., :a] <= reach * spacing) & (motion[..., None] > 0)
+    lead = jnp.where(group, sharpness * ahead / spacing, -jnp.inf)
+    top = jnp.where(group.any(-1, keepdims=True), lead.max(-1, keepdims=True), 0.0)
+    e = jnp.where(group, jnp.exp(lead - top), 0.0)
+    w_agents = e / jnp.maximum(e.sum(-1, keepdims=True), _EPS)
+    front = ~group.any(-1) & present
+    if m == 0:
+        return jnp.where(present[..., None], w_agents, _finish(jnp.zeros_like(dn), present, alive))
+    # A front agent heads for a goal: heading's goal rule (agents far below any goal, so
+    # that with every goal captured the row is uniform over the agents instead).
+    goals = _finish(
+        jnp.concatenate(
+            [jnp.full_like(dn[..., :a], -1e9), (4.0 * motion)[..., None] * cos[..., a:]],
+            axis=-1,
+        ),
+        present,
+        alive,
+    )
+    w = jnp.concatenate([w_agents, jnp.zeros_like(dn[..., a:])], axis=-1)
+    return jnp.where(front[..., None], goals, jnp.where(present[..., None], w, goals))
+
+
 def _unit_velocity(pos: jax.Array, present: jax.Array) -> jax.Array:
     """(g, T, A, 2) unit step direction p(t) - p(t-1); 0 at t = 0, when absent at t or
     t - 1, or when the agent did not move."""
@@ -438,9 +515,13 @@ def validate_scores(ds: Dataset, w: Any, atol: float = 1e-4) -> np.ndarray:
             "a present follower gives weight to an absent agent or a captured goal at "
             f"(game, t, agent, column) {first(off)}",
         )
-    bad = np.abs(arr.sum(axis=-1) - 1.0) > atol
+    sums = arr.sum(axis=-1)
+    bad = np.abs(sums - 1.0) > atol
+    if m == 0:
+        bad &= np.abs(sums) > atol  # an all-zero row: an initiator
     if bad.any():
-        raise LfgError("w", f"row does not sum to 1 at (game, t, agent) {first(bad)}")
+        allowed = "1 (or 0 without goals)" if m == 0 else "1"
+        raise LfgError("w", f"row does not sum to {allowed} at (game, t, agent) {first(bad)}")
     return arr
 
 
@@ -455,6 +536,7 @@ def baseline_scorers() -> dict[str, Scorer]:
     return {
         "heading": heading_scores,
         "directional_correlation": directional_correlation_scores,
+        "front": front_scores,
         "mflica": mflica_scores,
         "nearest": nearest_scores,
         "random": random_scores,

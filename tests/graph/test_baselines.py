@@ -11,6 +11,7 @@ from lfg.graph.baselines import (
     baseline_scorers,
     candidate_mask,
     directional_correlation_scores,
+    front_scores,
     heading_scores,
     nearest_scores,
     random_scores,
@@ -181,3 +182,30 @@ def test_bad_input_is_an_lfg_error():
     bad[0, 12, 0] *= 2
     with pytest.raises(LfgError, match="sum to 1"):
         validate_scores(ds, bad)
+
+
+def test_front_follows_the_front_of_the_group_which_leads_itself_without_goals():
+    # A column walking right, 2 apart: agent 2 in front, then 0, then 1; agent 3 walks
+    # left far away (a group of its own, nobody ahead of it).
+    x = np.arange(40, dtype=np.float32)[:, None]
+    pos = np.zeros((3, 40, 4, 2), np.float32)
+    for i, lead in ((2, 4.0), (0, 2.0), (1, 0.0)):
+        pos[:, :, i] = np.concatenate([100 + lead + x, np.full((40, 1), 250)], -1)
+    pos[:, :, 3] = np.concatenate([400 - x, np.full((40, 1), 100)], -1)
+    ds = make_ds(pos, goal_pos=np.zeros((3, 0, 2)))
+    w = front_scores(ds)
+    validate_scores(ds, w)
+    t = 20
+    assert w[0, t, 1].argmax() == 2 and w[0, t, 0].argmax() == 2
+    assert w[0, t, 1, 2] > w[0, t, 1, 0]  # the front one rather than the one just ahead
+    assert (w[0, t, 2] == 0).all() and (w[0, t, 3] == 0).all()  # fronts lead themselves
+    # With goals, the front heads for the goal it walks to.
+    goals = np.broadcast_to(np.array([[500.0, 250.0], [0.0, 0.0]], np.float32), (3, 2, 2))
+    w = front_scores(make_ds(pos, goal_pos=goals))
+    assert w[0, t, 2].argmax() == 4 and w[0, t, 1].argmax() == 2
+
+
+def test_front_settings_name_the_field():
+    for kw, field in ((dict(window=0), "window"), (dict(reach=-1.0), "reach")):
+        with pytest.raises(LfgError, match=field):
+            front_scores(toy(), **kw)
