@@ -73,6 +73,28 @@ def add_parser(sub) -> None:
     rr.add_argument("new", help="results.json of the later run (or its --out folder)")
     rr.add_argument("--json", action="store_true")
     rr.set_defaults(func=run_runs)
+    tr = which.add_parser(
+        "transfer",
+        help="leave one movement model out: train on the others, score the held-out one",
+        description="For each movement model (docs/movement-models.md): train a general "
+        "model on the others, fit its initiator threshold on their games, and score it "
+        "beside heading, directional correlation, mFLICA, nearest and front-of-group on "
+        "the held-out model's games.",
+    )
+    tr.add_argument("--out", required=True, help="folder for the models, transfer.json and .md")
+    tr.add_argument(
+        "--models",
+        default=None,
+        help="comma-separated movement models (default: assigned, couzin, "
+        "delayed_following, social_force)",
+    )
+    tr.add_argument("--steps", type=int, default=None, help="training steps per fold")
+    tr.add_argument("--train-games", type=int, default=None, help="games per training model")
+    tr.add_argument("--test-games", type=int, default=None, help="games of the held-out model")
+    tr.add_argument("--fit-games", type=int, default=None, help="games per model to fit on")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--json", action="store_true")
+    tr.set_defaults(func=run_transfer)
 
 
 # The baselines of `lfg.graph.baselines.baseline_scorers` run beside the model.
@@ -214,4 +236,33 @@ def run_runs(args: argparse.Namespace) -> int:
         print(json.dumps([asdict(c) | {"inside": c.inside} for c in changes]))
     else:
         print(format_changes(changes))
+    return 0
+
+
+def run_transfer(args: argparse.Namespace) -> int:
+    from lfg.experiments.movement_transfer import (
+        MovementTransferSettings,
+        format_table,
+        leave_one_model_out,
+        write_results,
+    )
+
+    over = {
+        k: v
+        for k, v in {
+            "steps": args.steps,
+            "train_games": args.train_games,
+            "test_games": args.test_games,
+            "fit_games": args.fit_games,
+        }.items()
+        if v is not None
+    }
+    if args.models is not None:
+        over["models"] = tuple(m.strip() for m in args.models.split(",") if m.strip())
+    if args.test_games is not None:
+        over["blocks"] = min(5, args.test_games)
+    settings = MovementTransferSettings(seed=args.seed, **over)
+    res = leave_one_model_out(settings, args.out)
+    js, md = write_results(res, args.out)
+    print(js.read_text() if args.json else format_table(res) + f"(also in {md} and {js})")
     return 0

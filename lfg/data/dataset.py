@@ -28,6 +28,7 @@ PER_GAME_META = frozenset(
         "games",
         "window_start_s",
         "game_params",
+        "frame_games",
     }
 )
 
