@@ -88,10 +88,16 @@ def add_parser(sub) -> None:
         help="comma-separated movement models (default: assigned, couzin, "
         "delayed_following, social_force)",
     )
+    tr.add_argument(
+        "--held-out", default=None, help="comma-separated folds to run (default: every model)"
+    )
     tr.add_argument("--steps", type=int, default=None, help="training steps per fold")
+    tr.add_argument("--batch-size", type=int, default=None, help="training batch (default 64)")
     tr.add_argument("--train-games", type=int, default=None, help="games per training model")
     tr.add_argument("--test-games", type=int, default=None, help="games of the held-out model")
     tr.add_argument("--fit-games", type=int, default=None, help="games per model to fit on")
+    tr.add_argument("--agents", type=int, default=None, help="slots per game (every model)")
+    tr.add_argument("--game-steps", type=int, default=None, help="steps per game (every model)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--json", action="store_true")
     tr.set_defaults(func=run_transfer)
@@ -251,14 +257,19 @@ def run_transfer(args: argparse.Namespace) -> int:
         k: v
         for k, v in {
             "steps": args.steps,
+            "batch_size": args.batch_size,
             "train_games": args.train_games,
             "test_games": args.test_games,
             "fit_games": args.fit_games,
+            "n_agents": args.agents,
+            "n_steps": args.game_steps,
         }.items()
         if v is not None
     }
-    if args.models is not None:
-        over["models"] = tuple(m.strip() for m in args.models.split(",") if m.strip())
+    for name in ("models", "held_out"):
+        given = getattr(args, name)
+        if given is not None:
+            over[name] = tuple(m.strip() for m in given.split(",") if m.strip())
     if args.test_games is not None:
         over["blocks"] = min(5, args.test_games)
     settings = MovementTransferSettings(seed=args.seed, **over)

@@ -35,14 +35,16 @@ class Frame:
     """The target frame.
 
     Attributes:
-        spacing: units of the median nearest-neighbour distance (> 0). 10 puts a
-            neighbour ten steps of walking away.
+        spacing: units of the median nearest-neighbour distance (> 0). 4 puts a
+            neighbour four steps of walking away: the recorded flocks and crowds of
+            `lfg.data.movement` cross a spacing in 1.5-4 frames, so 4 resamples them at
+            about their own rate, where a finer frame would only interpolate.
         speed: units a step of the median moving agent (> 0); 1 as in the game.
         centre: where a game's mean position goes (the middle of the 500 x 500 plane).
         max_steps: the most resampled steps a game may have (a bound on memory).
     """
 
-    spacing: float = 10.0
+    spacing: float = 4.0
     speed: float = 1.0
     centre: tuple[float, float] = (250.0, 250.0)
     max_steps: int = 20_000
@@ -79,9 +81,12 @@ def game_scales(ds: Dataset) -> tuple[np.ndarray, np.ndarray]:
     return spacing, speed
 
 
-def to_frame(ds: Dataset, frame: Frame | None = None) -> Dataset:
+def to_frame(ds: Dataset, frame: Frame | None = None, drop_undefined: bool = False) -> Dataset:
     """`ds` with every game in `frame` (module docstring); `meta["frame"]` records it and
     `meta["frame_games"]` each game's scale, step (recorded steps per new step) and offset.
+
+    drop_undefined: leave out the games without a spacing or a speed (below) instead of
+        raising; `meta["frame_dropped"]` lists their indices in `ds`.
 
     Raises:
         LfgError("agent_pos", ...) naming the game when its spacing or speed is undefined
@@ -90,6 +95,13 @@ def to_frame(ds: Dataset, frame: Frame | None = None) -> Dataset:
     """
     frame = frame or Frame()
     spacing, speed = game_scales(ds)
+    dropped: list[int] = []
+    if drop_undefined:
+        ok = (spacing > 0) & (speed > 0)
+        dropped = np.flatnonzero(~ok).tolist()
+        if ok.any() and dropped:
+            ds = ds.select(np.flatnonzero(ok))
+            spacing, speed = spacing[ok], speed[ok]
     for g in range(ds.n_games):
         if not spacing[g] > 0:
             why = "no two agents present at once" if np.isnan(spacing[g]) else "agents overlap"
@@ -135,6 +147,8 @@ def to_frame(ds: Dataset, frame: Frame | None = None) -> Dataset:
             {"scale": float(scale[g]), "step": float(step[g]), "offset": offset.tolist()}
         )
     meta = {**ds.meta, "frame": asdict(frame), "frame_games": per_game}
+    if drop_undefined:
+        meta["frame_dropped"] = dropped
     out = replace(
         ds,
         agent_pos=pos,

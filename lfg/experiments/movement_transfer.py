@@ -58,12 +58,16 @@ class MovementTransferSettings:
         models: the movement models, each held out in turn.
         train_games, fit_games, test_games: games per model for training, for fitting the
             initiator threshold (training models only) and for testing (held-out model).
-        steps, downsample: the `cpu` recipe's optimiser steps and the model's
-            observation stride (in frame steps: 4 is 2.5 observations a spacing).
+        steps, batch_size, downsample: the `cpu` recipe's optimiser steps, its batch and
+            the model's observation stride (in frame steps: 2 is 2 observations a
+            spacing, about the recorded models' own rate).
         thresholds: initiator confidences tried on the training models' fit games.
         frame: the common frame of every game. stride: evaluate every k-th step.
         blocks: test games are scored in this many blocks, for the spread.
         seed: seeds the games and the training.
+        n_agents, n_steps: every model's slots and steps per game (None: each model's
+            own defaults; the assigned-leader game takes n_steps as its time limit).
+        held_out: the folds to run, by held-out model (None: every model in turn).
     """
 
     models: tuple[str, ...] = ("assigned", "couzin", "delayed_following", "social_force")
@@ -71,12 +75,16 @@ class MovementTransferSettings:
     fit_games: int = 40
     test_games: int = 100
     steps: int = 2000
-    downsample: int = 4
+    batch_size: int = 64
+    downsample: int = 2
     thresholds: tuple[float, ...] = (0.0, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95)
     frame: Frame = field(default_factory=Frame)
     stride: int = 5
     blocks: int = 5
     seed: int = 0
+    n_agents: int | None = None
+    n_steps: int | None = None
+    held_out: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if len(self.models) < 2:
@@ -84,9 +92,12 @@ class MovementTransferSettings:
         unknown = [m for m in self.models if m not in MOVEMENT_MODELS]
         if unknown:
             raise LfgError("models", f"unknown {unknown}; allowed: {', '.join(MOVEMENT_MODELS)}")
+        if self.held_out is not None and not set(self.held_out) <= set(self.models):
+            raise LfgError("held_out", f"must name some of the models {list(self.models)}")
         if len(set(self.models)) != len(self.models):
             raise LfgError("models", f"repeated names in {list(self.models)}")
-        for name in ("train_games", "fit_games", "test_games", "steps", "downsample", "stride"):
+        counts = ("train_games", "fit_games", "test_games", "steps", "batch_size", "downsample")
+        for name in (*counts, "stride"):
             check_int(getattr(self, name), name, 1)
         check_int(self.blocks, "blocks", 1)
         if self.blocks > self.test_games:
@@ -135,7 +146,13 @@ class MovementTransfer:
 def _games(s: MovementTransferSettings, name: str, stream: int, n: int) -> Dataset:
     i = list(MOVEMENT_MODELS).index(name)
     key = jax.random.fold_in(jax.random.key(s.seed), stream * 100 + i)
-    return to_frame(movement_model(name).simulate(key, n), s.frame)
+    size: dict[str, int] = {}
+    if s.n_agents is not None:
+        size["n_agents"] = s.n_agents
+    if s.n_steps is not None:
+        size["max_steps" if name == "assigned" else "n_steps"] = s.n_steps
+    # A game in which no two agents are ever present at once has nobody to follow.
+    return to_frame(movement_model(name, **size).simulate(key, n), s.frame, drop_undefined=True)
 
 
 def _thresholded(model: Any, threshold: float):
@@ -201,13 +218,21 @@ def leave_one_model_out(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     folds = []
-    bar = tqdm(s.models, desc="leave one model out", disable=not progress)
+    held_out = s.models if s.held_out is None else s.held_out
+    bar = tqdm(held_out, desc="leave one model out", disable=not progress)
     for held in bar:
         bar.set_postfix_str(held)
         others = tuple(m for m in s.models if m != held)
         train_sets = [_games(s, m, _TRAIN, s.train_games) for m in others]
         path = out_dir / f"general-without-{held}.eqx"
-        cfg = recipe("cpu", steps=s.steps, downsample=s.downsample, seed=s.seed, val_every=s.steps)
+        cfg = recipe(
+            "cpu",
+            steps=s.steps,
+            batch_size=s.batch_size,
+            downsample=s.downsample,
+            seed=s.seed,
+            val_every=s.steps,
+        )
         res = train(train_sets, cfg, path)
         model = load_model(path)
         threshold, curve = _fit_threshold(

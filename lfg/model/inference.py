@@ -112,6 +112,7 @@ def evaluate(params: ModelParams, data: Sampled, chunk: int = 256) -> dict[str, 
     n_ok = n_correct = 0
     nll_sum = 0.0
     last_ok = last_correct = 0
+    chunk = fit_chunk(data, chunk, params.config.hidden)
     for lo, hi, sl in _chunks(data.n_games, chunk):
         ok, correct, nll = _eval_chunk(params, *_padded(data, lo, hi, chunk, labels=True))
         ok, correct, nll = (np.asarray(x)[: hi - lo] for x in (ok, correct, nll))
@@ -128,6 +129,22 @@ def evaluate(params: ModelParams, data: Sampled, chunk: int = 256) -> dict[str, 
         "loss": nll_sum / max(n_ok, 1),
         "n": n_ok,
     }
+
+
+# Bytes a chunk of games may take inside the jitted pass. The input projections of every
+# pair at every observation are materialised at once (S x A x (A - 1 + M) x 4H floats a
+# game), so games with many agents are scored in fewer-game chunks: a 30-agent flock of
+# 350 observations took ~0.8 GB a game (measured peak memory). Small games (the paper's)
+# keep the full chunk.
+CHUNK_BYTES = 2 * 2**30
+
+
+def fit_chunk(data: Sampled, chunk: int, hidden: int) -> int:
+    """`chunk`, or fewer games when `chunk` games would take more than `CHUNK_BYTES`."""
+    a = data.n_agents
+    pairs = a * max(a - 1 + data.goal_pos.shape[1], 1)
+    per_game = data.pos.shape[1] * pairs * (10 * hidden + 32) * 4
+    return max(1, min(chunk, CHUNK_BYTES // max(per_game, 1)))
 
 
 def _chunks(n: int, chunk: int):
@@ -159,6 +176,7 @@ def _padded(data: Sampled, lo: int, hi: int, chunk: int, labels: bool = False):
 def scores_sampled(params: ModelParams, data: Sampled, chunk: int = 256) -> np.ndarray:
     """(G, S, A, A + M) scores of down-sampled games, in fixed-size chunks of games."""
     out = []
+    chunk = fit_chunk(data, chunk, params.config.hidden)
     for lo, hi, _ in _chunks(data.n_games, chunk):
         w = sequence_scores(params, *_padded(data, lo, hi, chunk))
         out.append(np.asarray(w)[: hi - lo])

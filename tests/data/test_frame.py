@@ -60,6 +60,8 @@ def test_data_without_a_spacing_or_a_speed_names_the_game():
     one = movement_model("delayed_following", n_agents=1, n_steps=20).simulate(jax.random.key(0), 1)
     with pytest.raises(LfgError, match="game 0: no spacing.*no two agents"):
         to_frame(one)
+    with pytest.raises(LfgError, match="game 0: no spacing"):  # nothing left to keep
+        to_frame(one, drop_undefined=True)
     two = movement_model("delayed_following", n_agents=2, n_steps=20).simulate(jax.random.key(0), 1)
     still = replace(two, agent_pos=np.broadcast_to(two.agent_pos[:, :1], two.agent_pos.shape))
     with pytest.raises(LfgError, match="game 0: nobody moves"):
@@ -68,3 +70,11 @@ def test_data_without_a_spacing_or_a_speed_names_the_game():
         to_frame(two, Frame(spacing=1000.0, max_steps=50))
     with pytest.raises(LfgError, match="spacing"):
         Frame(spacing=0.0)
+
+
+def test_games_without_a_spacing_can_be_left_out(flocks):
+    lone = flocks.agent_present.copy()
+    lone[1, :, 1:] = False  # game 1: one agent only
+    out = to_frame(replace(flocks, agent_present=lone), drop_undefined=True)
+    assert out.n_games == 2 and out.meta["frame_dropped"] == [1]
+    np.testing.assert_array_equal(out.agent_pos[1], to_frame(flocks).agent_pos[2, : out.n_steps])

@@ -29,6 +29,7 @@ __all__ = [
     "Uniform",
     "RangeArrays",
     "check_ranges",
+    "default_present",
     "draw_int",
     "draw_uniform",
     "range_arrays",
@@ -75,6 +76,12 @@ class IntRange:
     def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
         """(*shape) int32 draws."""
         return jax.random.randint(key, shape, self.low, self.high + 1, jnp.int32)
+
+
+def default_present(n_agents: int) -> IntRange:
+    """Agents present in a game when a model is not told: a third of the slots (at least
+    2, so that there is someone to follow) to all of them."""
+    return IntRange(min(n_agents, max(2, n_agents // 3)), n_agents)
 
 
 def check_ranges(settings: Any, bounds: dict[str, tuple[float | None, float | None]]) -> None:

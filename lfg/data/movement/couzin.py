@@ -23,7 +23,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from lfg.data.dataset import Dataset
-from lfg.data.movement.base import IntRange, Uniform, check_ranges, tracks_to_dataset
+from lfg.data.movement.base import (
+    IntRange,
+    Uniform,
+    check_ranges,
+    default_present,
+    tracks_to_dataset,
+)
 from lfg.errors import LfgError, check_int
 
 __all__ = ["CouzinModel", "StepParams", "leaders", "perceive", "step"]
@@ -232,7 +238,7 @@ class CouzinModel:
         check_int(self.n_agents, "n_agents", 1)
         check_int(self.n_steps, "n_steps", 1)
         if self.present is None:
-            object.__setattr__(self, "present", IntRange(max(1, self.n_agents // 3), self.n_agents))
+            object.__setattr__(self, "present", default_present(self.n_agents))
         for f in fields(self):
             kind = type(f.default)
             if kind in (Uniform, IntRange) and not isinstance(getattr(self, f.name), kind):

@@ -38,6 +38,7 @@ from lfg.data.movement.base import (
     RangeArrays,
     Uniform,
     check_ranges,
+    default_present,
     draw_int,
     draw_uniform,
     range_arrays,
@@ -126,7 +127,7 @@ class DelayedFollowingModel:
         check_int(self.n_agents, "n_agents", 1)
         check_int(self.n_steps, "n_steps", 2)
         if self.present is None:
-            object.__setattr__(self, "present", IntRange(max(1, self.n_agents // 3), self.n_agents))
+            object.__setattr__(self, "present", default_present(self.n_agents))
         check_ranges(
             self,
             {

@@ -37,6 +37,7 @@ from lfg.data.movement.base import (
     RangeArrays,
     Uniform,
     check_ranges,
+    default_present,
     draw_int,
     draw_uniform,
     range_arrays,
@@ -148,7 +149,7 @@ class SocialForceModel:
         check_int(self.n_agents, "n_agents", 1)
         check_int(self.n_steps, "n_steps", 2)
         if self.present is None:
-            object.__setattr__(self, "present", IntRange(max(1, self.n_agents // 3), self.n_agents))
+            object.__setattr__(self, "present", default_present(self.n_agents))
         if not (isinstance(self.dt, int | float) and 0.0 < self.dt <= 0.25):
             raise LfgError("dt", f"must be a number of seconds in (0, 0.25], got {self.dt!r}")
         check_ranges(
