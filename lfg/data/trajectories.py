@@ -40,7 +40,9 @@ Metadata keys (plain JSON values; game g, agent column a, step k):
     scale (units per input distance unit); offset [u0, v0]; fit; canvas; margin;
     speed (input units/s that maps to 1 unit/step); median_speed (measured, None if nobody
     moves); max_gap_seconds; sample_seconds (median sampling interval);
-    max_agents; goal_source ("none", "exits" or "file"); goal_ids (file ids or None).
+    max_agents; goal_source ("none", "exits" or "file"); goal_ids (file ids or None);
+    median_spacing (median nearest-neighbour distance in plane units, None if no two
+    agents are ever present at once; below the bodies' contact distance the import warns).
 Inverse maps: `x = (u - offset[0]) / scale`; input t of (g, k) is `game_t0[g] + k * dt`;
 `locate` maps input (agent, t) rows to (game, step, column).
 """
@@ -49,6 +51,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -64,6 +67,7 @@ from lfg.data.eth_ucy import (
     window_games,
 )
 from lfg.errors import LfgError
+from lfg.game.config import GameConfig
 
 ROLES = ("agent", "t", "x", "y")
 PARQUET_SUFFIXES = (".parquet", ".pq")
@@ -524,7 +528,45 @@ def import_trajectories(
         "goal_source": goal_src,
         "goal_ids": goal_ids,
     }
-    return recording_dataset(agent_pos, agent_present, goal_xy, games, meta)
+    ds = recording_dataset(agent_pos, agent_present, goal_xy, games, meta)
+    spacing = median_spacing(ds)
+    ds.meta["median_spacing"] = spacing
+    contact = 2 * GameConfig().body_radius
+    if spacing is not None and spacing < contact:
+        box = hi - lo
+        wanted = GAME_SPACING * scale / spacing
+        warnings.warn(
+            f"agents sit {spacing:.3g} units apart (median nearest neighbour), inside the "
+            f"bodies' contact distance of {contact:g} units: the import scaled the tracks' "
+            f"{box[0]:.4g} x {box[1]:.4g} box by {scale:.3g}; --scale {wanted:.3g} puts "
+            f"neighbours {GAME_SPACING:g} units apart, as in the 3-player games the shipped "
+            "models learned from",
+            UserWarning,
+            stacklevel=2,
+        )
+    return ds
+
+
+# The median nearest-neighbour distance of simulated 3-player games (40 games, seed 0:
+# 51 units; 2 players 148, 4 players 18), the scale the shipped 3p model knows.
+GAME_SPACING = 50.0
+
+
+def median_spacing(ds: Dataset, max_steps: int = 256) -> float | None:
+    """The median nearest-neighbour distance of present agents over at most `max_steps`
+    evenly spread steps of every game; None when no two agents are ever present at once."""
+    eye = np.eye(ds.n_agents, dtype=bool)
+    near = []
+    for g in range(ds.n_games):
+        n = int(ds.length[g])
+        ks = np.unique(np.linspace(0, n - 1, min(n, max_steps)).astype(np.int64))
+        pos = ds.agent_pos[g, ks].astype(np.float64)
+        here = ds.agent_present[g, ks].astype(bool)
+        d = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)
+        d = np.where(here[:, :, None] & here[:, None, :] & ~eye, d, np.inf).min(axis=-1)
+        near.append(d[here & np.isfinite(d)])
+    near_all = np.concatenate(near) if near else np.zeros(0)
+    return float(np.median(near_all)) if near_all.size else None
 
 
 def locate(ds: Dataset, agent: list[Any], t: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -261,3 +261,19 @@ def test_bad_settings_and_files_exit_2(tmp_path, capsys):
         main(["import", "trajectories", str(still), "--out", str(out), "--step-seconds", "1"]) == 0
     )
     assert read_dataset(out).n_agents == 1
+
+
+def test_a_fit_that_squeezes_neighbours_into_contact_warns(tmp_path):
+    # Two agents walking side by side 2 input units apart along a 2,900-unit track: the
+    # box fit scales by ~0.16, which puts them 0.3 units apart (contact is 6).
+    rows = [(a, f, 29.0 * f, 2.0 * a) for f in range(101) for a in (0, 1)]
+    src = write_csv(tmp_path / "long.csv", rows=rows)
+    with pytest.warns(UserWarning, match="contact distance of 6 units.*--scale 25 puts"):
+        ds = import_trajectories(src, fps=1)
+    assert ds.meta["median_spacing"] == pytest.approx(2.0 * ds.meta["scale"], rel=1e-3)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        kept = import_trajectories(src, fps=1, scale=5.0)
+    assert kept.meta["median_spacing"] == pytest.approx(10.0, rel=1e-3)
