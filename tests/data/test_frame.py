@@ -56,18 +56,19 @@ def test_a_lower_frame_rate_gives_about_the_same_game(flocks):
     assert np.all(np.abs(a.length - b.length) <= 0.15 * a.length)
 
 
-def test_data_without_a_spacing_or_a_speed_names_the_game():
-    one = movement_model("delayed_following", n_agents=1, n_steps=20).simulate(jax.random.key(0), 1)
+def test_data_without_a_spacing_or_a_speed_names_the_game(flocks):
+    alone = flocks.agent_present.copy()
+    alone[:, :, 1:] = False  # one agent in every game
+    one = replace(flocks, agent_present=alone)
     with pytest.raises(LfgError, match="game 0: no spacing.*no two agents"):
         to_frame(one)
     with pytest.raises(LfgError, match="game 0: no spacing"):  # nothing left to keep
         to_frame(one, drop_undefined=True)
-    two = movement_model("delayed_following", n_agents=2, n_steps=20).simulate(jax.random.key(0), 1)
-    still = replace(two, agent_pos=np.broadcast_to(two.agent_pos[:, :1], two.agent_pos.shape))
+    frozen = np.broadcast_to(flocks.agent_pos[:, :1], flocks.agent_pos.shape)
     with pytest.raises(LfgError, match="game 0: nobody moves"):
-        to_frame(still)
+        to_frame(replace(flocks, agent_pos=frozen))
     with pytest.raises(LfgError, match="max_steps"):
-        to_frame(two, Frame(spacing=1000.0, max_steps=50))
+        to_frame(flocks, Frame(spacing=1000.0, max_steps=50))
     with pytest.raises(LfgError, match="spacing"):
         Frame(spacing=0.0)
 

@@ -14,7 +14,8 @@ from lfg.data.parquet import read_dataset
 from lfg.errors import LfgError
 from lfg.experiments.eval_graph import evaluate_graph_result
 
-SMALL = dict(n_agents=5, n_steps=60, present=IntRange(3, 5))
+# The delayed-following tests' shape (6 agents, 120 steps, 3 games): one compile serves all.
+SMALL = dict(n_agents=6, n_steps=120, present=IntRange(3, 6))
 
 
 @pytest.mark.parametrize("name", sorted(set(MOVEMENT_MODELS) - {"assigned"}))
@@ -67,11 +68,11 @@ def test_true_leaders_score_perfectly_and_nobody_leading_scores_no_initiator():
 
 def test_simulate_writes_a_movement_dataset_that_reads_back(tmp_path, capsys):
     out = tmp_path / "flock.parquet"
-    argv = ["simulate", "--movement", "delayed_following", "--players", "5", "--steps", "40"]
+    argv = ["simulate", "--movement", "delayed_following", "--players", "6", "--steps", "120"]
     assert main([*argv, "--games", "3", "--seed", "4", "--out", str(out)]) == 0
     assert "delayed_following games" in capsys.readouterr().out
     ds = read_dataset(out)
-    want = movement_model("delayed_following", n_agents=5, n_steps=40).simulate(
+    want = movement_model("delayed_following", n_agents=6, n_steps=120).simulate(
         jax.random.key(4), 3
     )
     np.testing.assert_array_equal(ds.agent_pos, want.agent_pos)

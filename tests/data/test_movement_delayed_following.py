@@ -44,14 +44,14 @@ def changing() -> tuple[df.DelayedFollowingModel, object]:
         split_rate=Uniform(0.01, 0.02),
         merge_rate=Uniform(0.02, 0.05),
     )
-    return m, m.simulate(jax.random.key(0), 5)
+    return m, m.simulate(jax.random.key(0), 3)
 
 
 def test_games_are_goal_less_flocks_with_known_leaders(changing):
     m, ds = changing
     ds.validate()
-    assert ds.n_goals == 0 and ds.agent_pos.shape[2:] == (6, 2) and ds.n_games == 5
-    assert ds.meta["movement_model"] == "delayed_following" and len(ds.meta["game_params"]) == 5
+    assert ds.n_goals == 0 and ds.agent_pos.shape[2:] == (6, 2) and ds.n_games == 3
+    assert ds.meta["movement_model"] == "delayed_following" and len(ds.meta["game_params"]) == 3
     for g in range(ds.n_games):
         n = ds.meta["game_params"][g]["present"]
         assert 3 <= n <= 6
@@ -73,10 +73,10 @@ def test_the_hierarchy_changes_only_when_its_rates_say_so(changing):
 
 def test_game_g_depends_only_on_the_key_and_g():
     m = df.DelayedFollowingModel(**SMALL)
-    a = m.simulate(jax.random.key(7), 2)
+    a = m.simulate(jax.random.key(7), 3)
     b = m.simulate(jax.random.key(7), 4)
-    c = m.simulate(jax.random.key(8), 2)
-    for g in range(2):
+    c = m.simulate(jax.random.key(8), 3)
+    for g in range(3):
         t = a.length[g]
         assert b.length[g] == t
         np.testing.assert_array_equal(a.agent_pos[g, :t], b.agent_pos[g, :t])
@@ -88,8 +88,7 @@ def test_game_g_depends_only_on_the_key_and_g():
 def test_directional_correlation_peaks_at_the_followers_delay(delay):
     # Nagy's measure: C_ij(tau) = <v_i(t + tau) . v_j(t)> over t, unit velocities.
     m = df.DelayedFollowingModel(
-        n_agents=6,
-        n_steps=300,
+        **SMALL,
         present=IntRange(6, 6),
         delay=IntRange(delay, delay),
         noise=Uniform(0.02, 0.02),
@@ -192,13 +191,11 @@ def test_one_step_matches_the_numpy_reference():
 
 def test_one_compiled_program_serves_every_setting_of_a_structure():
     m = df.DelayedFollowingModel(**SMALL)
-    keys = jax.random.split(jax.random.key(0), 2)
-    df._simulate(range_arrays(m), keys, 6, 120, m.delay.high)
+    keys = jax.random.split(jax.random.key(0), 3)
+    df._simulate(range_arrays(m), keys, 6, 120, df.MAX_DELAY)
     before = df._simulate._cache_size()
     other = df.DelayedFollowingModel(**SMALL, speed=Uniform(2.0, 3.0), noise=Uniform(0.3, 0.4))
-    df._simulate(
-        range_arrays(other), jax.random.split(jax.random.key(1), 2), 6, 120, other.delay.high
-    )
+    df._simulate(range_arrays(other), jax.random.split(jax.random.key(1), 3), 6, 120, df.MAX_DELAY)
     assert df._simulate._cache_size() == before
 
 

@@ -46,12 +46,15 @@ from lfg.data.movement.base import (
 )
 from lfg.errors import LfgError, check_int
 
-__all__ = ["DelayedFollowingModel"]
+__all__ = ["MAX_DELAY", "DelayedFollowingModel"]
 
 # A follower's speed grows with how far it trails its place, by this much per spacing,
 # within these factors of its own speed (pigeons catch up; they do not teleport).
 _CATCH_UP_GAIN = 0.3
 _SPEED_FACTORS = (0.5, 2.0)
+# The ring buffer of past headings: the longest delay a follower may have. Fixed, so that
+# the delay range is a traced setting like the others (one compile per shape).
+MAX_DELAY = 16
 # Agents closer than this share of the spacing push apart (bodies do not overlap).
 _MIN_GAP_SHARE = 0.4
 
@@ -93,8 +96,8 @@ class DelayedFollowingModel:
         present: agents in a game (default: a third of the slots to all of them).
         record_every: steps between recorded frames (the sampling rate).
         speed: mean distance a step; each agent's own is within `speed_spread` of it.
-        delay: each follower's tau >= 1, in steps: its moves copy its leader's of tau steps
-            before (Nagy: up to ~0.4 s, i.e. a few frames at their sampling).
+        delay: each follower's tau in 1..MAX_DELAY (16), in steps: its moves copy its
+            leader's of tau steps before (Nagy: up to ~0.4 s, i.e. a few frames at their sampling).
         spacing: preferred distance behind the leader (a few body lengths).
         attraction: weight a of the pull to the place behind the leader.
         max_turn: the most a heading turns in a step (rad).
@@ -135,7 +138,7 @@ class DelayedFollowingModel:
                 "record_every": (1, None),
                 "speed": (0.0, None),
                 "speed_spread": (0.0, 0.9),
-                "delay": (1, None),
+                "delay": (1, MAX_DELAY),
                 "spacing": (1e-3, None),
                 "attraction": (0.0, None),
                 "max_turn": (0.0, np.pi),
@@ -155,7 +158,7 @@ class DelayedFollowingModel:
         check_int(n_games, "n_games", 1)
         keys = jax.vmap(lambda g: jax.random.fold_in(key, g))(jnp.arange(n_games))
         params, stride, pos, leader = _simulate(
-            range_arrays(self), keys, self.n_agents, self.n_steps, self.delay.high
+            range_arrays(self), keys, self.n_agents, self.n_steps, MAX_DELAY
         )
         params = jax.tree.map(np.asarray, params)
         present = np.broadcast_to(params.present[:, None, :], np.asarray(leader).shape)
