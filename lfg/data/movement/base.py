@@ -29,6 +29,7 @@ __all__ = [
     "Uniform",
     "RangeArrays",
     "check_ranges",
+    "check_slots",
     "default_present",
     "draw_int",
     "draw_uniform",
@@ -82,6 +83,15 @@ def default_present(n_agents: int) -> IntRange:
     """Agents present in a game when a model is not told: a third of the slots (at least
     2, so that there is someone to follow) to all of them."""
     return IntRange(min(n_agents, max(2, n_agents // 3)), n_agents)
+
+
+def check_slots(settings: Any, min_steps: int) -> None:
+    """Check a model's `n_agents` (>= 1) and `n_steps` (>= min_steps), and give it the
+    default `present` range when it has none (settings is a frozen dataclass)."""
+    check_int(settings.n_agents, "n_agents", 1)
+    check_int(settings.n_steps, "n_steps", min_steps)
+    if settings.present is None:
+        object.__setattr__(settings, "present", default_present(settings.n_agents))
 
 
 def check_ranges(settings: Any, bounds: dict[str, tuple[float | None, float | None]]) -> None:

@@ -27,7 +27,7 @@ from lfg.data.movement.base import (
     IntRange,
     Uniform,
     check_ranges,
-    default_present,
+    check_slots,
     tracks_to_dataset,
 )
 from lfg.errors import LfgError, check_int
@@ -235,10 +235,7 @@ class CouzinModel:
     switch_angle: Uniform = Uniform(-_PI / 2, _PI / 2)
 
     def __post_init__(self) -> None:
-        check_int(self.n_agents, "n_agents", 1)
-        check_int(self.n_steps, "n_steps", 1)
-        if self.present is None:
-            object.__setattr__(self, "present", default_present(self.n_agents))
+        check_slots(self, min_steps=1)
         for f in fields(self):
             kind = type(f.default)
             if kind in (Uniform, IntRange) and not isinstance(getattr(self, f.name), kind):

@@ -38,7 +38,7 @@ from lfg.data.movement.base import (
     RangeArrays,
     Uniform,
     check_ranges,
-    default_present,
+    check_slots,
     draw_int,
     draw_uniform,
     range_arrays,
@@ -127,10 +127,7 @@ class DelayedFollowingModel:
     merge_rate: Uniform = Uniform(0.0, 0.004)
 
     def __post_init__(self) -> None:
-        check_int(self.n_agents, "n_agents", 1)
-        check_int(self.n_steps, "n_steps", 2)
-        if self.present is None:
-            object.__setattr__(self, "present", default_present(self.n_agents))
+        check_slots(self, min_steps=2)
         check_ranges(
             self,
             {

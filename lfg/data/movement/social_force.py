@@ -37,7 +37,7 @@ from lfg.data.movement.base import (
     RangeArrays,
     Uniform,
     check_ranges,
-    default_present,
+    check_slots,
     draw_int,
     draw_uniform,
     range_arrays,
@@ -146,10 +146,7 @@ class SocialForceModel:
     enter_time: Uniform = Uniform(0.0, 10.0)
 
     def __post_init__(self) -> None:
-        check_int(self.n_agents, "n_agents", 1)
-        check_int(self.n_steps, "n_steps", 2)
-        if self.present is None:
-            object.__setattr__(self, "present", default_present(self.n_agents))
+        check_slots(self, min_steps=2)
         if not (isinstance(self.dt, int | float) and 0.0 < self.dt <= 0.25):
             raise LfgError("dt", f"must be a number of seconds in (0, 0.25], got {self.dt!r}")
         check_ranges(
