@@ -29,6 +29,13 @@ def add_parser(sub) -> None:
     )
     g.add_argument("--method", default="greedy", help="greedy or exact")
     g.add_argument("--stride", type=int, default=5, help="evaluate every k-th timestep")
+    g.add_argument(
+        "--initiator-confidence",
+        type=float,
+        default=None,
+        help="data without goals: agents the model is less sure of than this (0..1) lead "
+        "themselves, as in `lfg infer` (default: lfg.graph.initiators, 0.95)",
+    )
     g.add_argument("--json", action="store_true")
     g.set_defaults(func=run_graph)
     r = which.add_parser("real", help="group coherence and goal inference on real people")
@@ -107,14 +114,25 @@ def add_parser(sub) -> None:
 _BASELINES = ("heading", "directional_correlation", "mflica", "front")
 
 
-def _scorers(model_spec: str | None) -> dict:
+def _scorers(model_spec: str | None, min_confidence: float | None = None) -> dict:
+    """The model (with the initiator rule of `lfg infer` on data without goals) and the
+    baselines."""
+    from lfg.errors import LfgError
     from lfg.graph.baselines import baseline_scorers
+    from lfg.graph.initiators import INITIATOR_MIN_CONFIDENCE, drop_unsure_leaders_numpy
     from lfg.model.checkpoint import load_model
     from lfg.models import resolve_model_path
 
+    conf = INITIATOR_MIN_CONFIDENCE if min_confidence is None else min_confidence
+    if not 0.0 <= conf <= 1.0:
+        raise LfgError("initiator-confidence", f"must be in [0, 1], got {conf}")
     model = load_model(resolve_model_path(model_spec))
+
+    def scores(ds):
+        return drop_unsure_leaders_numpy(model.scores(ds), conf)
+
     base = baseline_scorers()
-    return {"model": model.scores, **{k: base[k] for k in _BASELINES}}
+    return {"model": scores, **{k: base[k] for k in _BASELINES}}
 
 
 def _num(v) -> str:
@@ -124,7 +142,7 @@ def _num(v) -> str:
 def run_graph(args: argparse.Namespace) -> int:
     from lfg.experiments.evaluate import evaluate_graph
 
-    scorers = _scorers(args.model)
+    scorers = _scorers(args.model, args.initiator_confidence)
     if args.dataset:
         from lfg.data.parquet import read_dataset
 

@@ -79,3 +79,9 @@ def test_simulate_writes_a_movement_dataset_that_reads_back(tmp_path, capsys):
     np.testing.assert_array_equal(ds.leader, want.leader)
     assert ds.n_goals == 0 and ds.meta["movement_model"] == "delayed_following"
     assert ds.select([2]).meta["game_params"] == [want.meta["game_params"][2]]
+
+
+def test_evaluate_graph_names_a_bad_initiator_confidence(tmp_path, capsys):
+    argv = ["evaluate", "graph", str(tmp_path / "x.parquet"), "--initiator-confidence", "2"]
+    assert main(argv) == 2
+    assert "initiator-confidence" in capsys.readouterr().err
