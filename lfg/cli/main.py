@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
+from functools import partial
 
 from lfg.errors import LfgError
 
@@ -53,6 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _show_warning(command: str, message, category, *_args, **_kw) -> None:
+    if issubclass(category, UserWarning):
+        print(f"lfg {command}: warning: {message}", file=sys.stderr)
+    else:
+        print(f"lfg {command}: {category.__name__}: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -61,7 +70,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(e, file=sys.stderr)
         return 2
     try:
-        rc = args.func(args)
+        with warnings.catch_warnings():
+            # A warning for the user (a squeezed import, ...) reads like the errors do.
+            warnings.showwarning = partial(_show_warning, args.command)
+            rc = args.func(args)
     except LfgError as e:
         print(f"lfg {args.command}: error: {e}", file=sys.stderr)
         return 2

@@ -532,7 +532,14 @@ def import_trajectories(
     spacing = median_spacing(ds)
     ds.meta["median_spacing"] = spacing
     contact = 2 * GameConfig().body_radius
-    if spacing is not None and spacing < contact:
+    if spacing is None:
+        warnings.warn(
+            f"no two agents are ever present at once ({len(uniq)} agent(s) in the file): "
+            "nobody has anyone to follow, so every agent will lead itself",
+            UserWarning,
+            stacklevel=2,
+        )
+    elif spacing < contact:
         box = hi - lo
         wanted = GAME_SPACING * scale / spacing
         warnings.warn(

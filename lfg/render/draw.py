@@ -661,7 +661,9 @@ def render_state(
     labels: bool = True,
     view: View | None = None,
 ) -> np.ndarray:
-    """One live game state as an (size, size, 3) uint8 image (for an env's "rgb_array").
+    """One live game state as an (H, W, 3) uint8 image (for an env's "rgb_array").
+
+    H = W = size with the default view (see `draw_frame` for other views).
 
     agent_pos: (A, 2) current positions; agent_trail: (K, A, 2) past positions, oldest first
     (None: no trail; the heading then points up). goal_pos: (M, 2); goal_alive: (M,) bool;

@@ -16,7 +16,8 @@ from PIL import Image, ImageDraw
 from lfg.data.dataset import Dataset
 from lfg.errors import LfgError
 from lfg.fileio import atomic_output
-from lfg.render.draw import TEXT, Edge, _font, draw_frame
+from lfg.render.draw import TEXT, Edge, _font, draw_frame, frame_geometry, pick_legend_corner
+from lfg.render.layout import MAX_ASPECT, View, agents_view, check_view
 
 # A GIF shows at most about this many frames unless `stride` is given (a 1000-step game is
 # every 10th step: ~100 frames, a few hundred kB to a few MB at 500 px).
@@ -49,6 +50,46 @@ def _check_game(dataset: Dataset, game: int) -> int:
     return g
 
 
+def _canvas(dataset: Dataset) -> float:
+    """The dataset's plane size (500 unless its metadata says otherwise)."""
+    meta = dataset.meta if isinstance(dataset.meta, dict) else {}
+    return float(meta.get("canvas", 500.0))
+
+
+def game_view(
+    dataset: Dataset, g: int, view: str | View = "agents", max_aspect: float = MAX_ASPECT
+) -> View | None:
+    """The plane rectangle the frames of game `g` show (None: the whole canvas).
+
+    view: "agents" for the box around every present agent over the whole game (so that
+    the view does not jump between frames) with a margin, aspect ratio within
+    [1/max_aspect, max_aspect]; "canvas" for the whole canvas; or an (x0, y0, x1, y1).
+    """
+    if isinstance(view, str):
+        if view == "canvas":
+            return None
+        if view != "agents":
+            raise LfgError("view", f"got {view!r}; allowed 'agents', 'canvas' or (x0, y0, x1, y1)")
+        length = int(dataset.length[g])
+        return agents_view(
+            dataset.agent_pos[g, :length],
+            dataset.agent_present[g, :length],
+            _canvas(dataset),
+            max_aspect,
+        )
+    return check_view(view)
+
+
+def _game_legend_corner(dataset: Dataset, g: int, view: View | None, size: int, edges: bool) -> str:
+    """The legend corner covering the fewest agent positions of the whole game."""
+    length = int(dataset.length[g])
+    seen = dataset.agent_pos[g, :length][dataset.agent_present[g, :length]]
+    geom = frame_geometry(view, _canvas(dataset), size)
+    return pick_legend_corner(
+        geom, seen, edges, dataset.n_goals, bool(np.asarray(dataset.is_robot).any())
+    )
+
+
 def _game_frame(
     dataset: Dataset,
     g: int,
@@ -56,9 +97,14 @@ def _game_frame(
     size: int,
     edges: Sequence[Edge] | None,
     labels: bool = True,
+    *,
+    view: View | None = None,
+    legend: bool = False,
+    legend_corner: str | None = None,
+    edge_scores: bool = False,
 ) -> np.ndarray:
-    """(size, size, 3) uint8 image of game `g` at step `t` with trails up to t."""
-    canvas = float(dataset.meta.get("canvas", 500.0))
+    """(H, W, 3) uint8 image of game `g` at step `t` with trails up to t (see `draw_frame`)."""
+    canvas = _canvas(dataset)
     return draw_frame(
         dataset.agent_pos[g, : t + 1],
         t,
@@ -71,6 +117,10 @@ def _game_frame(
         trail=True,
         edges=edges,
         labels=labels,
+        view=view,
+        legend=legend,
+        legend_corner=legend_corner,
+        edge_scores=edge_scores,
     )
 
 
@@ -97,6 +147,10 @@ def render_game(
     stride: int | None = None,
     size: int = 500,
     edges_fn: Callable[[int], Sequence[Edge] | None] | None = None,
+    *,
+    view: str | View = "agents",
+    legend: bool | None = None,
+    edge_scores: bool = False,
 ) -> Path:
     """Write game `game` of `dataset` to `out_path`; return the path.
 
@@ -104,6 +158,10 @@ def render_game(
         frames per second, the last step always included and held for 2 s.
     `.png`: the final step with full trails.
     edges_fn(t) -> edges: optional leader-follower arrows for step t (see `draw_frame`).
+    view: "agents" (zoom to the agents over the whole game), "canvas" or (x0, y0, x1, y1),
+        see `game_view`; frames have about size^2 pixels in the view's aspect ratio.
+    legend: draw the legend in the corner that covers the fewest agent positions of the
+        game; None: when `edges_fn` is given. edge_scores: print arrow weights.
     Raises LfgError("out") for other extensions, LfgError("game") for a bad index.
     """
     out = _check_out(out_path, (".gif", ".png"))
@@ -111,18 +169,37 @@ def render_game(
     if not fps > 0:
         raise LfgError("fps", f"fps must be > 0, got {fps}")
     length = int(dataset.length[g])
+    v = game_view(dataset, g, view)
+    show_legend = edges_fn is not None if legend is None else bool(legend)
+    corner = _game_legend_corner(dataset, g, v, size, edges_fn is not None) if show_legend else None
 
     def edges_at(t: int) -> Sequence[Edge] | None:
-        return edges_fn(t) if edges_fn is not None else None
+        if edges_fn is None:
+            return None
+        # [] rather than None keeps the legend and initiator rings the same in every frame.
+        return edges_fn(t) or []
+
+    def frame(t: int) -> np.ndarray:
+        return _game_frame(
+            dataset,
+            g,
+            t,
+            size,
+            edges_at(t),
+            view=v,
+            legend=show_legend,
+            legend_corner=corner,
+            edge_scores=edge_scores,
+        )
 
     if out.suffix.lower() == ".png":
-        img = _game_frame(dataset, g, length - 1, size, edges_at(length - 1))
+        img = frame(length - 1)
         with atomic_output(out) as tmp:
             Image.fromarray(img).save(tmp, format="PNG", optimize=True)
         return out
 
     steps = frame_steps(length, stride)
-    frames = [_game_frame(dataset, g, t, size, edges_at(t)) for t in steps]
+    frames = [frame(t) for t in steps]
     # One shared palette, built from the first and last frames (they hold every colour used:
     # live goals at the start, the longest trails at the end), keeps colours stable across
     # frames and the file small.
@@ -153,12 +230,16 @@ def render_grid(
     cols: int = 4,
     size: int = 250,
     edges_fn: Callable[[int, int], Sequence[Edge] | None] | None = None,
+    *,
+    view: str = "agents",
+    legend: bool = False,
 ) -> Path:
     """Write a PNG contact sheet of the final steps of several games; return the path.
 
     games: game indices (None: the first 16). cols: tiles per row; size: tile side in px.
     edges_fn(game, t) -> edges: optional arrows per tile. Each tile is captioned with the
-    game's `game_id`.
+    game's `game_id`. view: "agents" (each tile zoomed to its game's agents, kept square)
+    or "canvas". legend: a legend in every tile (off: tiles are small).
     """
     out = _check_out(out_path, (".png",))
     idx = list(range(min(dataset.n_games, 16))) if games is None else list(games)
@@ -177,7 +258,8 @@ def render_grid(
     for i, g in enumerate(idx):
         t = int(dataset.length[g]) - 1
         edges = edges_fn(g, t) if edges_fn is not None else None
-        tile = Image.fromarray(_game_frame(dataset, g, t, size, edges))
+        v = game_view(dataset, g, view, max_aspect=1.0)
+        tile = Image.fromarray(_game_frame(dataset, g, t, size, edges, view=v, legend=legend))
         ImageDraw.Draw(tile).text(
             (4, 4), f"game {int(dataset.game_id[g])}", fill=TEXT, font=font, anchor="la"
         )

@@ -277,3 +277,22 @@ def test_a_fit_that_squeezes_neighbours_into_contact_warns(tmp_path):
         warnings.simplefilter("error")
         kept = import_trajectories(src, fps=1, scale=5.0)
     assert kept.meta["median_spacing"] == pytest.approx(10.0, rel=1e-3)
+
+
+def test_a_file_with_one_agent_warns_that_nobody_can_follow(tmp_path):
+    src = write_csv(tmp_path / "one.csv", rows=[(1, f, float(f), 0.0) for f in range(5)])
+    with pytest.warns(UserWarning, match=r"no two agents .*\(1 agent\(s\) in the file\)"):
+        ds = import_trajectories(src, fps=1)
+    assert ds.meta["median_spacing"] is None and ds.n_agents == 1
+
+
+def test_the_cli_prints_an_import_warning_as_one_line(tmp_path, capsys):
+    src = write_csv(tmp_path / "one.csv", rows=[(1, f, float(f), 0.0) for f in range(5)])
+    assert (
+        main(
+            ["import", "trajectories", str(src), "--fps", "1", "--out", str(tmp_path / "o.parquet")]
+        )
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert "lfg import: warning: no two agents are ever present at once" in err
