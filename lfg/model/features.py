@@ -31,7 +31,23 @@ FEATURES: dict[str, tuple[int, str]] = {
     "rel_vel": (2, "candidate velocity minus follower velocity"),
     "follower_pos": (2, "follower absolute position (walls shape the motion)"),
     "candidate_pos": (2, "candidate absolute position"),
+    "follower_speed": (1, "length of the follower's displacement per raw step"),
+    "rel_pos_local": (2, "rel_pos in the follower's heading frame: ahead, to its left"),
+    "candidate_vel_local": (2, "candidate_vel in the follower's heading frame"),
 }
+
+# The same cues with no direction of the plane in them: positions and velocities seen from
+# the follower's heading (an agent standing still sees zeros). Flocks and crowds move any
+# way across the plane, so a model for them should not learn which way is "up".
+LOCAL_FEATURES: tuple[str, ...] = (
+    "follower_speed",
+    "rel_pos_local",
+    "dist",
+    "candidate_vel_local",
+    "closing_speed",
+    "cos_heading",
+    "candidate_cos",
+)
 
 # The default: what a human would look at to tell whom i follows -- where i heads (its
 # velocity and the cosine to each candidate), where the candidate is (relative position
@@ -105,6 +121,15 @@ def pair_features(
     cv = (c_pos - c_prev) * inv_k
     rel = c_pos - f_pos
     dist = jnp.sqrt((rel * rel).sum(-1, keepdims=True))
+    fs = jnp.sqrt((fv * fv).sum(-1, keepdims=True))
+    moving = fs * fs > _DIR_EPS
+    u = jnp.where(moving, fv / jnp.where(moving, fs, 1.0), 0.0)  # follower heading
+
+    def local(v: Array) -> Array:
+        ahead = (v * u).sum(-1, keepdims=True)
+        left = v[..., 1:2] * u[..., 0:1] - v[..., 0:1] * u[..., 1:2]
+        return jnp.concatenate([ahead, left], axis=-1)
+
     rel_prev = c_prev - f_prev
     dist_prev = jnp.sqrt((rel_prev * rel_prev).sum(-1, keepdims=True))
     cols = {
@@ -118,5 +143,8 @@ def pair_features(
         "rel_vel": lambda: cv - fv,
         "follower_pos": lambda: f_pos,
         "candidate_pos": lambda: c_pos,
+        "follower_speed": lambda: fs,
+        "rel_pos_local": lambda: local(rel),
+        "candidate_vel_local": lambda: local(cv),
     }
     return jnp.concatenate([cols[n]() for n in names], axis=-1).astype(jnp.float32)

@@ -306,12 +306,15 @@ def _arrow(
     unit: float,
     color: tuple[int, int, int, int],
     dashed: bool,
-) -> None:
-    """Arrow a0 -> tip (supersampled px) with a white outline; head sized by `width`."""
+) -> np.ndarray:
+    """Arrow a0 -> tip (supersampled px) with a white outline; return the head's (4,) box.
+
+    The head is sized by the shaft `width` and `unit`, not by the arrow's length.
+    """
     d = tip - a0
     dist = float(np.hypot(*d))
     if dist < 1e-6:
-        return
+        return np.array([*tip, *tip])
     u = d / dist
     n = np.array([-u[1], u[0]])
     head_len = min(9 * unit + 2.2 * width, 0.8 * dist)
@@ -330,6 +333,8 @@ def _arrow(
         if extra:
             draw.line(tri + [tri[0]], fill=fill, width=max(1, round(extra)), joint="curve")
         draw.polygon(tri, fill=fill)
+    corners = np.array(tri)
+    return np.concatenate([corners.min(axis=0), corners.max(axis=0)])
 
 
 def _clip_end(p0: np.ndarray, p1: np.ndarray, box: np.ndarray) -> np.ndarray:
@@ -375,36 +380,30 @@ def _ring(draw: ImageDraw.ImageDraw, c: np.ndarray, r: float, unit: float) -> No
     )
 
 
-def _draw_legend(
-    draw: ImageDraw.ImageDraw,
-    img: Image.Image,
-    geom: Geometry,
-    lay: _LegendLayout,
-    box: np.ndarray,
-    items: list[tuple[str, str]],
-) -> None:
-    """The legend: a light box with one sample mark and its text per row."""
-    u = geom.unit
-    draw.rectangle(tuple(box), fill=LEGEND_BG, outline=LEGEND_EDGE, width=max(1, round(u)))
+@lru_cache(maxsize=16)
+def _legend_tile(
+    lay: _LegendLayout, unit: float, items: tuple[tuple[str, str], ...]
+) -> Image.Image:
+    """The legend box as an RGB image (supersampled px): one sample mark and text per item.
+
+    Cached: every frame of a GIF shows the same legend.
+    """
+    u = unit
+    tile = Image.new("RGBA", (math.ceil(lay.w), math.ceil(lay.h)), (*LEGEND_BG, 255))
+    draw = ImageDraw.Draw(tile)
+    draw.rectangle(
+        (0, 0, tile.width - 1, tile.height - 1), outline=LEGEND_EDGE, width=max(1, round(u))
+    )
     font = _font(lay.font_px)
     for i, (mark, text) in enumerate(items):
         row, col = divmod(i, lay.cols)
-        x = box[0] + lay.pad + col * (lay.col_w + 10 * u)
-        cy = box[1] + lay.pad + (row + 0.5) * lay.row_h - lay.pad / 2
+        x = lay.pad + col * (lay.col_w + 10 * u)
+        cy = lay.pad + (row + 0.5) * lay.row_h - lay.pad / 2
         mid = np.array([x + lay.sample_w / 2, cy])
         if mark in ("arrow", "goal_arrow"):
-            layer = Image.new("RGBA", img.size, (0, 0, 0, 0))
             color = (*(ARROW if mark == "arrow" else GOAL_ARROW), 255)
-            _arrow(
-                ImageDraw.Draw(layer),
-                np.array([x + 1 * u, cy]),
-                np.array([x + lay.sample_w, cy]),
-                3.5 * u,
-                u * 0.8,
-                color,
-                dashed=mark == "goal_arrow",
-            )
-            img.paste(layer, (0, 0), layer)
+            a0, tip = np.array([x + 1 * u, cy]), np.array([x + lay.sample_w, cy])
+            _arrow(draw, a0, tip, 3.5 * u, 0.8 * u, color, dashed=mark == "goal_arrow")
         elif mark == "initiator":
             _ring(draw, mid, 6 * u, u)
         elif mark == "goal":
@@ -418,6 +417,7 @@ def _draw_legend(
         else:
             _glyph(draw, mid, np.array([1.0, 0.0]), 7 * u, mark == "robot", u)
         draw.text((x + lay.sample_w + 5 * u, cy), text, fill=TEXT, font=font, anchor="lm")
+    return tile.convert("RGB")
 
 
 def draw_frame(
@@ -543,6 +543,7 @@ def draw_frame(
 
     agent_px = px(pos[t])
     score_texts: list[tuple[np.ndarray, np.ndarray, str, int]] = []  # (mid, normal, text, a)
+    heads: list[np.ndarray] = []  # arrowhead boxes: labels keep off them
     if edge_list:
         # Arrows go on a transparent layer so their opacity can encode the score.
         layer = Image.new("RGBA", big, (0, 0, 0, 0))
@@ -570,7 +571,7 @@ def draw_frame(
             width = (2.0 + 3.0 * w) * unit
             alpha = int(round(255 * (0.5 + 0.5 * w)))
             color = (*(GOAL_ARROW if to_goal else ARROW), alpha)
-            _arrow(ldraw, a0, tip, width, unit, color, dashed=to_goal)
+            heads.append(_arrow(ldraw, a0, tip, width, unit, color, dashed=to_goal))
             if edge_scores:
                 score_texts.append(((a0 + tip) / 2, np.array([-u[1], u[0]]), f"{w:.2f}", alpha))
         img.paste(layer, (0, 0), layer)
@@ -579,13 +580,14 @@ def draw_frame(
     for a in np.flatnonzero(ring):
         _ring(draw, agent_px[a], r_ring, unit)
 
-    heads = _headings(pos, present, t)
+    heading = _headings(pos, present, t)
     for a in np.flatnonzero(now):
-        h = np.array([heads[a, 0], -heads[a, 1]])  # y-up heading -> y-down pixels
+        h = np.array([heading[a, 0], -heading[a, 1]])  # y-up heading -> y-down pixels
         _glyph(draw, agent_px[a], h, r_agent, bool(robot[a]), unit)
 
     obstacles = [np.column_stack([agent_px[now] - r_agent, agent_px[now] + r_agent])]
     obstacles.append(np.column_stack([goal_px - r_goal, goal_px + r_goal]))
+    obstacles.append(np.reshape(heads, (-1, 4)))
     show_legend = (edges is not None) if legend is None else legend
     if show_legend:
         items = _legend_items(edges is not None, n_goals, bool(robot.any()))
@@ -597,8 +599,8 @@ def draw_frame(
                     geom, seen, edges is not None, n_goals, bool(robot.any())
                 )
             box = _corner_box(geom, lay, legend_corner)
-            _draw_legend(draw, img, geom, lay, box, items)
-            draw = ImageDraw.Draw(img)
+            box = np.floor(box)
+            img.paste(_legend_tile(lay, unit, tuple(items)), (int(box[0]), int(box[1])))
             obstacles.append(box[None])
 
     texts: list[tuple[str, int, tuple[int, ...]]] = []
