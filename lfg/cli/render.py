@@ -15,6 +15,13 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--graph", default=None, help="draw leader arrows from an `lfg infer` .parquet file"
     )
+    p.add_argument(
+        "--view",
+        choices=("agents", "canvas"),
+        default="agents",
+        help="agents: zoom to the box around the agents (default); canvas: the whole plane",
+    )
+    p.add_argument("--scores", action="store_true", help="print each arrow's score")
     p.set_defaults(func=run)
 
 
@@ -27,6 +34,15 @@ def run(args: argparse.Namespace) -> int:
     edges_fn = None
     if args.graph is not None:
         edges_fn = graph_edges(args.graph, ds, _check_game(ds, args.game))
-    out = render_game(ds, args.game, args.out, fps=args.fps, stride=args.stride, edges_fn=edges_fn)
+    out = render_game(
+        ds,
+        args.game,
+        args.out,
+        fps=args.fps,
+        stride=args.stride,
+        edges_fn=edges_fn,
+        view=args.view,
+        edge_scores=args.scores,
+    )
     print(f"wrote {out}")
     return 0

@@ -439,6 +439,7 @@ def draw_frame(
     legend_corner: str | None = None,
     edge_scores: bool = False,
     agent_labels: Sequence[str] | None = None,
+    glyph_scale: float = 1.0,
 ) -> np.ndarray:
     """Render the game state at step `t` as an (H, W, 3) uint8 RGB image.
 
@@ -464,6 +465,8 @@ def draw_frame(
         of agents up to t (trails included).
     edge_scores: print each arrow's weight next to it.
     agent_labels: (A,) label texts; None: "1".."A".
+    glyph_scale: factor on the size of agents, goals, rings and arrows (not on text), for
+        crowds whose neighbours are closer than a glyph.
     """
     pos = np.asarray(agent_pos_T, dtype=np.float64)
     if pos.ndim != 3 or pos.shape[2] != 2:
@@ -485,6 +488,8 @@ def draw_frame(
         raise LfgError("canvas", f"canvas must be > 0, got {canvas}")
     present = _as_presence(agent_present, t_len, n_agents)
     edge_list = _check_edges(edges, n_agents, n_goals) if edges is not None else []
+    if not 0.05 <= glyph_scale <= 4.0:
+        raise LfgError("glyph_scale", f"got {glyph_scale}; allowed 0.05..4")
     if legend_corner is not None and legend_corner not in CORNERS:
         raise LfgError("legend_corner", f"got {legend_corner!r}; allowed {', '.join(CORNERS)}")
     names = [str(a + 1) for a in range(n_agents)] if agent_labels is None else list(agent_labels)
@@ -510,9 +515,10 @@ def draw_frame(
 
     img = Image.new("RGB", big, BACKGROUND)
     draw = ImageDraw.Draw(img)
-    r_goal = 11 * unit
-    r_agent = 12 * unit
-    r_ring = r_agent + 4.5 * unit
+    gu = unit * glyph_scale  # glyph and arrow sizes shrink in crowds, text does not
+    r_goal = 11 * gu
+    r_agent = 12 * gu
+    r_ring = r_agent + 4.5 * gu
     font_px = max(8, round(12 * unit))
     small_px = max(7, round(10 * unit))
 
@@ -559,31 +565,31 @@ def draw_frame(
             p1 = goal_px[lead - n_agents] if to_goal else agent_px[lead]
             d = p1 - p0
             dist = float(np.hypot(*d))
-            start_gap = (r_ring if ring[f] else r_agent) + 1.5 * unit
-            end_gap = (r_goal if to_goal else (r_ring if ring[lead] else r_agent)) + 2 * unit
-            if dist <= start_gap + end_gap + 4 * unit:
+            start_gap = (r_ring if ring[f] else r_agent) + 1.5 * gu
+            end_gap = (r_goal if to_goal else (r_ring if ring[lead] else r_agent)) + 2 * gu
+            if dist <= start_gap + end_gap + 4 * gu:
                 continue  # touching: no room for an arrow
             u = d / dist
             a0 = p0 + u * start_gap
             tip = _clip_end(a0, p1 - u * end_gap, inner)
-            if float(np.hypot(*(tip - a0))) < 4 * unit:
+            if float(np.hypot(*(tip - a0))) < 4 * gu:
                 continue
-            width = (2.0 + 3.0 * w) * unit
+            width = (2.0 + 3.0 * w) * gu
             alpha = int(round(255 * (0.5 + 0.5 * w)))
             color = (*(GOAL_ARROW if to_goal else ARROW), alpha)
-            heads.append(_arrow(ldraw, a0, tip, width, unit, color, dashed=to_goal))
+            heads.append(_arrow(ldraw, a0, tip, width, gu, color, dashed=to_goal))
             if edge_scores:
                 score_texts.append(((a0 + tip) / 2, np.array([-u[1], u[0]]), f"{w:.2f}", alpha))
         img.paste(layer, (0, 0), layer)
         draw = ImageDraw.Draw(img)
 
     for a in np.flatnonzero(ring):
-        _ring(draw, agent_px[a], r_ring, unit)
+        _ring(draw, agent_px[a], r_ring, gu)
 
     heading = _headings(pos, present, t)
     for a in np.flatnonzero(now):
         h = np.array([heading[a, 0], -heading[a, 1]])  # y-up heading -> y-down pixels
-        _glyph(draw, agent_px[a], h, r_agent, bool(robot[a]), unit)
+        _glyph(draw, agent_px[a], h, r_agent, bool(robot[a]), gu)
 
     obstacles = [np.column_stack([agent_px[now] - r_agent, agent_px[now] + r_agent])]
     obstacles.append(np.column_stack([goal_px - r_goal, goal_px + r_goal]))
@@ -609,12 +615,12 @@ def draw_frame(
     if labels:
         for m in range(n_goals):
             wh = _text_wh(f"g{m + 1}", font_px)
-            cands.append(label_candidates(goal_px[m], np.array(wh), r_goal + 1 * unit))
+            cands.append(label_candidates(goal_px[m], np.array(wh), r_goal + 1 * gu))
             texts.append((f"g{m + 1}", font_px, TEXT))
             anchors.append(None)
         for a in np.flatnonzero(now):
             wh = _text_wh(names[a], font_px)
-            cands.append(label_candidates(agent_px[a], np.array(wh), r_agent + 1 * unit))
+            cands.append(label_candidates(agent_px[a], np.array(wh), r_agent + 1 * gu))
             texts.append((names[a], font_px, TEXT))
             anchors.append(agent_px[a])
     for mid, n, s, alpha in score_texts:
@@ -632,8 +638,8 @@ def draw_frame(
                 # A label pushed away from its agent gets a thin line back to it.
                 c = np.clip(anchor, box[:2], box[2:])
                 gap = float(np.hypot(*(c - anchor)))
-                if gap > 2.5 * r_agent:
-                    tail = anchor + (c - anchor) * (r_agent + unit) / gap
+                if gap > max(2.5 * r_agent, 12 * unit):
+                    tail = anchor + (c - anchor) * (r_agent + gu) / gap
                     draw.line([tuple(tail), tuple(c)], fill=LEGEND_EDGE, width=max(1, round(unit)))
             draw.text(
                 (box[0], box[1]),

@@ -17,13 +17,17 @@ from lfg.data.dataset import Dataset
 from lfg.errors import LfgError
 from lfg.fileio import atomic_output
 from lfg.render.draw import TEXT, Edge, _font, draw_frame, frame_geometry, pick_legend_corner
-from lfg.render.layout import MAX_ASPECT, View, agents_view, check_view
+from lfg.render.layout import MAX_ASPECT, View, agents_view, check_view, median_spacing
 
 # A GIF shows at most about this many frames unless `stride` is given (a 1000-step game is
 # every 10th step: ~100 frames, a few hundred kB to a few MB at 500 px).
 MAX_GIF_FRAMES = 100
 # The last GIF frame is held this long so the outcome can be seen before the loop restarts.
 HOLD_LAST_MS = 2000
+# Glyphs (24 px across in a 500 px picture) shrink when neighbours are closer than this many
+# pixels, down to MIN_GLYPH_SCALE, so that a dense group does not become one blob.
+CROWD_SPACING_PX = 30.0
+MIN_GLYPH_SCALE = 0.4
 
 
 def _check_out(out_path: str | Path, allowed: Sequence[str]) -> Path:
@@ -80,6 +84,21 @@ def game_view(
     return check_view(view)
 
 
+def crowd_glyph_scale(dataset: Dataset, g: int, view: View | None, size: int) -> float:
+    """`draw_frame`'s glyph_scale for game `g`: 1, or less where neighbours are close.
+
+    The game's median neighbour spacing in pixels of a 500 px picture, over 30
+    (`CROWD_SPACING_PX`), clipped to [0.4, 1].
+    """
+    length = int(dataset.length[g])
+    spacing = median_spacing(dataset.agent_pos[g, :length], dataset.agent_present[g, :length])
+    if spacing is None:
+        return 1.0
+    geom = frame_geometry(view, _canvas(dataset), size)
+    px500 = spacing * geom.scale / geom.unit
+    return float(np.clip(px500 / CROWD_SPACING_PX, MIN_GLYPH_SCALE, 1.0))
+
+
 def _game_legend_corner(dataset: Dataset, g: int, view: View | None, size: int, edges: bool) -> str:
     """The legend corner covering the fewest agent positions of the whole game."""
     length = int(dataset.length[g])
@@ -102,6 +121,7 @@ def _game_frame(
     legend: bool = False,
     legend_corner: str | None = None,
     edge_scores: bool = False,
+    glyph_scale: float = 1.0,
 ) -> np.ndarray:
     """(H, W, 3) uint8 image of game `g` at step `t` with trails up to t (see `draw_frame`)."""
     canvas = _canvas(dataset)
@@ -121,6 +141,7 @@ def _game_frame(
         legend=legend,
         legend_corner=legend_corner,
         edge_scores=edge_scores,
+        glyph_scale=glyph_scale,
     )
 
 
@@ -151,6 +172,7 @@ def render_game(
     view: str | View = "agents",
     legend: bool | None = None,
     edge_scores: bool = False,
+    glyph_scale: float | None = None,
 ) -> Path:
     """Write game `game` of `dataset` to `out_path`; return the path.
 
@@ -162,6 +184,7 @@ def render_game(
         see `game_view`; frames have about size^2 pixels in the view's aspect ratio.
     legend: draw the legend in the corner that covers the fewest agent positions of the
         game; None: when `edges_fn` is given. edge_scores: print arrow weights.
+    glyph_scale: size factor of agents and arrows; None: `crowd_glyph_scale`.
     Raises LfgError("out") for other extensions, LfgError("game") for a bad index.
     """
     out = _check_out(out_path, (".gif", ".png"))
@@ -172,6 +195,7 @@ def render_game(
     v = game_view(dataset, g, view)
     show_legend = edges_fn is not None if legend is None else bool(legend)
     corner = _game_legend_corner(dataset, g, v, size, edges_fn is not None) if show_legend else None
+    scale = crowd_glyph_scale(dataset, g, v, size) if glyph_scale is None else glyph_scale
 
     def edges_at(t: int) -> Sequence[Edge] | None:
         if edges_fn is None:
@@ -190,6 +214,7 @@ def render_game(
             legend=show_legend,
             legend_corner=corner,
             edge_scores=edge_scores,
+            glyph_scale=scale,
         )
 
     if out.suffix.lower() == ".png":
@@ -259,7 +284,9 @@ def render_grid(
         t = int(dataset.length[g]) - 1
         edges = edges_fn(g, t) if edges_fn is not None else None
         v = game_view(dataset, g, view, max_aspect=1.0)
-        tile = Image.fromarray(_game_frame(dataset, g, t, size, edges, view=v, legend=legend))
+        scale = crowd_glyph_scale(dataset, g, v, size)
+        tile = _game_frame(dataset, g, t, size, edges, view=v, legend=legend, glyph_scale=scale)
+        tile = Image.fromarray(tile)
         ImageDraw.Draw(tile).text(
             (4, 4), f"game {int(dataset.game_id[g])}", fill=TEXT, font=font, anchor="la"
         )

@@ -17,9 +17,13 @@ View = tuple[float, float, float, float]
 # Views wider (or taller) than this are padded along their short side: a 30:1 corridor as a
 # 30:1 image would be a few pixels high.
 MAX_ASPECT = 4.0
-# A view is at least this fraction of the canvas on its long side, so one agent standing
-# still is not blown up to fill the picture.
+# A view's long side is at least this fraction of the canvas, or this many neighbour
+# spacings if that is less, so one agent standing still is not blown up to fill the picture
+# while a tight group (units of body lengths) still is zoomed in on.
 MIN_VIEW_FRACTION = 0.2
+MIN_VIEW_SPACINGS = 10.0
+# Frames sampled to measure a game's neighbour spacing.
+SPACING_FRAMES = 20
 # Border around the agents' box: a fraction of its long side plus room (in pixels of a
 # 500 px picture) for a glyph and its label.
 MARGIN_FRACTION = 0.04
@@ -60,6 +64,27 @@ def image_shape(view: View, size: int) -> tuple[int, int]:
     return max(16, round(size / math.sqrt(aspect))), max(16, round(size * math.sqrt(aspect)))
 
 
+def median_spacing(pos: np.ndarray, present: np.ndarray) -> float | None:
+    """Median distance from a present agent to its nearest present neighbour.
+
+    pos: (T, A, 2); present: (T, A) bool. Measured on up to 20 evenly spaced steps; None
+    if no sampled step has two agents.
+    """
+    pos = np.asarray(pos, dtype=np.float64)
+    present = np.asarray(present, dtype=bool) & np.isfinite(pos).all(axis=-1)
+    steps = np.flatnonzero(present.sum(axis=1) >= 2)
+    if steps.size == 0:
+        return None
+    steps = steps[np.linspace(0, steps.size - 1, min(SPACING_FRAMES, steps.size)).astype(int)]
+    near = []
+    for t in steps:
+        q = pos[t][present[t]]
+        d = np.hypot(*(q[:, None] - q[None]).transpose(2, 0, 1))
+        np.fill_diagonal(d, np.inf)
+        near.append(d.min(axis=1))
+    return float(np.median(np.concatenate(near)))
+
+
 def agents_view(
     pos: np.ndarray,
     present: np.ndarray,
@@ -68,25 +93,37 @@ def agents_view(
 ) -> View | None:
     """The rectangle around every present position, with a margin; None if nobody is present.
 
-    pos: (..., 2) plane positions; present: (...) bool of the same leading shape. The result
-    has aspect ratio in [1/max_aspect, max_aspect] and a long side >= 20% of `canvas`.
+    pos: (T, A, 2) plane positions (or (A, 2): one step); present: (T, A) (or (A,)) bool.
+    The result has aspect ratio in
+    [1/max_aspect, max_aspect] and a long side >= min(20% of `canvas`, 10 neighbour
+    spacings).
     """
-    pts = np.asarray(pos, dtype=np.float64)[np.asarray(present, dtype=bool)]
+    pos = np.asarray(pos, dtype=np.float64)
+    present = np.asarray(present, dtype=bool)
+    if pos.ndim == 2:
+        pos, present = pos[None], present[None]
+    pts = pos[present]
     pts = pts[np.isfinite(pts).all(axis=1)]
     if len(pts) == 0:
         return None
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     mid, ext = (lo + hi) / 2, hi - lo
-    long_side = max(float(ext.max()), MIN_VIEW_FRACTION * canvas)
-    half = np.maximum(ext, 1e-9 * long_side) / 2 + MARGIN_FRACTION * long_side
-    view = clamp_aspect(
-        (mid[0] - half[0], mid[1] - half[1], mid[0] + half[0], mid[1] + half[1]), max_aspect
-    )
-    # The pixel margin in plane units: a picture of about size^2 pixels shows sqrt(w * h)
-    # units per `size` pixels, whatever `size` is.
-    x0, y0, x1, y1 = view
+    min_side = MIN_VIEW_FRACTION * canvas
+    spacing = median_spacing(pos, present)
+    if spacing is not None and spacing > 0:
+        min_side = min(min_side, MIN_VIEW_SPACINGS * spacing)
+    if ext.max() < min_side:
+        ext = np.maximum(ext, min_side)  # a small group gets a square of the minimum size
+    half = ext / 2 + MARGIN_FRACTION * ext.max()
+
+    def box(half: np.ndarray) -> View:
+        return mid[0] - half[0], mid[1] - half[1], mid[0] + half[0], mid[1] + half[1]
+
+    # The pixel margin in plane units, for the final (aspect-clamped) view: a picture of
+    # about size^2 pixels shows sqrt(w * h) plane units per `size` pixels, whatever `size`.
+    x0, y0, x1, y1 = clamp_aspect(box(half), max_aspect)
     pad = MARGIN_PX / 500.0 * math.sqrt((x1 - x0) * (y1 - y0))
-    return clamp_aspect((x0 - pad, y0 - pad, x1 + pad, y1 + pad), max_aspect)
+    return clamp_aspect(box(half + pad), max_aspect)
 
 
 def _overlap(box: np.ndarray, others: np.ndarray) -> np.ndarray:
@@ -137,7 +174,7 @@ def place_labels(
     out = np.zeros((len(candidates), 4))
     for i, (cand, (w, h)) in enumerate(zip(candidates, wh, strict=True)):
         boxes = np.column_stack([cand[:, 0], cand[:, 1], cand[:, 0] + w, cand[:, 1] + h])
-        # Tiny overlaps (antialiasing fringes) do not justify moving a label far away.
+        # Areas below this are rounding noise: a box exactly touching another is clear.
         eps = 1e-6 * w * h
         inside = np.clip(np.minimum(boxes[:, 2], bx1) - np.maximum(boxes[:, 0], bx0), 0, None)
         inside *= np.clip(np.minimum(boxes[:, 3], by1) - np.maximum(boxes[:, 1], by0), 0, None)
@@ -148,6 +185,7 @@ def place_labels(
         # then anything; within a tier the least covered glyph area, earliest candidate.
         tier = np.where(clash > eps, 2, np.where(cut > eps, 1, 0))
         cost = hit + 10.0 * cut + 100.0 * clash
+        cost[cost <= eps] = 0.0
         best = tier == tier.min()
         k = int(np.flatnonzero(best)[np.argmin(cost[best])])
         out[i] = boxes[k]

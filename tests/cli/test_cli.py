@@ -30,6 +30,13 @@ def test_simulate_then_render(tmp_path, capsys):
     assert main(["render", str(out), "--game", "1", "--out", str(tmp_path / "g.png")]) == 0
     assert (tmp_path / "g.png").stat().st_size > 0
     assert "wrote" in capsys.readouterr().out
+    # --view canvas draws the whole plane: a square; the default zooms to the agents.
+    from PIL import Image
+
+    whole = tmp_path / "whole.png"
+    assert main(["render", str(out), "--game", "1", "--view", "canvas", "--out", str(whole)]) == 0
+    w, h = Image.open(whole).size
+    assert w == h and Image.open(tmp_path / "g.png").size != (w, h)
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,7 @@ from PIL import Image
 from lfg.data.dataset import Dataset
 from lfg.errors import LfgError
 from lfg.render import draw_frame, frame_steps, render_game, render_grid, render_state
-from lfg.render.draw import ARROW, GOAL_FILL, HUMAN_FILL, ROBOT_FILL
+from lfg.render.draw import GOAL_ARROW, GOAL_FILL, HUMAN_FILL, ROBOT_FILL
 
 SIZE = 200  # px for a 500-unit canvas: 1 unit = 0.4 px
 
@@ -103,10 +103,11 @@ def test_trail_absent_agent_and_arrow():
         labels=False,
         trail=False,
         edges=[(0, 2, 1.0)],
-    )  # human -> goal g1 at (100, 400)
-    mid = (np.array([296.0, 100.0]) + GOALS[0]) / 2
-    px = edge[int(500 - mid[1]) - 2 : int(500 - mid[1]) + 3, int(mid[0]) - 2 : int(mid[0]) + 3]
-    assert any(close(p, ARROW, tol=30) for p in px.reshape(-1, 3))
+    )  # human -> goal g1 at (100, 400): a dashed green arrow
+    a, b = np.array([296.0, 100.0]), GOALS[0]
+    along = [a + s * (b - a) for s in np.linspace(0.2, 0.8, 60)]
+    hits = [close(edge[int(500 - p[1]), int(p[0])], GOAL_ARROW, tol=30) for p in along]
+    assert 0.3 < np.mean(hits) < 0.95  # mostly dashes, some gaps
 
 
 @pytest.mark.parametrize("bad", [[(0, 0, 0.5)], [(0, 9, 0.5)], [(5, 1, 0.5)]])
@@ -160,8 +161,14 @@ def test_gif_has_several_frames_and_png_is_final_frame(dataset, tmp_path):
     )
     with Image.open(gif) as im:
         assert im.n_frames == len(frame_steps(40, 5)) == 9
+        # Zoomed to the agents (a 300 x 195 box): about SIZE^2 pixels, wider than high.
+        w, h = im.size
+        assert w > h and abs(w * h / SIZE**2 - 1) < 0.03
+    full = render_game(dataset, 0, tmp_path / "f.gif", stride=5, size=SIZE, view="canvas")
+    with Image.open(full) as im:
         assert im.size == (SIZE, SIZE)
-    png = render_game(dataset, 1, tmp_path / "g.png", size=SIZE)
+    full.unlink()
+    png = render_game(dataset, 1, tmp_path / "g.png", size=SIZE, view="canvas")
     with Image.open(png) as im:
         final = np.asarray(im.convert("RGB"))
     assert close(final[pix(400, 100 + 5 * 24)], ROBOT_FILL)  # robot at its step-24 position
