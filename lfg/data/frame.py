@@ -25,7 +25,7 @@ import numpy as np
 from lfg.data.dataset import UNKNOWN_LEADER, Dataset
 from lfg.errors import LfgError
 
-__all__ = ["MOVING_FRACTION", "Frame", "game_scales", "to_frame"]
+__all__ = ["MOVING_FRACTION", "Frame", "game_scales", "nearest_distances", "to_frame"]
 
 MOVING_FRACTION = 0.05
 
@@ -58,24 +58,36 @@ class Frame:
             raise LfgError("max_steps", f"must be an integer >= 2, got {self.max_steps!r}")
 
 
+def nearest_distances(ds: Dataset, g: int, max_steps: int | None = None) -> np.ndarray:
+    """(N,) every present agent's distance to its nearest present neighbour, over the
+    recorded steps of game g (at most `max_steps` evenly spread ones)."""
+    n = int(ds.length[g])
+    ks = np.arange(n)
+    if max_steps is not None and n > max_steps:
+        ks = np.unique(np.linspace(0, n - 1, max_steps).astype(np.int64))
+    pos = ds.agent_pos[g, ks].astype(np.float64)
+    here = ds.agent_present[g, ks].astype(bool)
+    d = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)
+    pair = here[:, :, None] & here[:, None, :] & ~np.eye(ds.n_agents, dtype=bool)
+    d = np.where(pair, d, np.inf).min(axis=-1)
+    return d[here & np.isfinite(d)]
+
+
 def game_scales(ds: Dataset) -> tuple[np.ndarray, np.ndarray]:
     """(G,) median nearest-neighbour distance and (G,) median moving speed a recorded step
     of each game, in the data's units (NaN where undefined: fewer than 2 agents present
     at once, nobody moving)."""
     spacing = np.full(ds.n_games, np.nan)
     speed = np.full(ds.n_games, np.nan)
-    eye = np.eye(ds.n_agents, dtype=bool)
     for g in range(ds.n_games):
-        n = int(ds.length[g])
-        pos = ds.agent_pos[g, :n].astype(np.float64)
-        here = ds.agent_present[g, :n].astype(bool)
-        d = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)
-        d = np.where(here[:, :, None] & here[:, None, :] & ~eye, d, np.inf).min(axis=-1)
-        d = d[here & np.isfinite(d)]
+        d = nearest_distances(ds, g)
         if d.size:
             spacing[g] = np.median(d)
+        n = int(ds.length[g])
+        here = ds.agent_present[g, :n].astype(bool)
         both = here[1:] & here[:-1]
-        v = np.linalg.norm(np.diff(pos, axis=0), axis=-1)[both]
+        v = np.linalg.norm(np.diff(ds.agent_pos[g, :n].astype(np.float64), axis=0), axis=-1)
+        v = v[both]
         if v.size and np.percentile(v, 95) > 0:
             speed[g] = np.median(v[v >= MOVING_FRACTION * np.percentile(v, 95)])
     return spacing, speed

@@ -66,6 +66,7 @@ from lfg.data.eth_ucy import (
     resample_track,
     window_games,
 )
+from lfg.data.frame import nearest_distances
 from lfg.errors import LfgError
 from lfg.game.config import GameConfig
 
@@ -562,18 +563,8 @@ GAME_SPACING = 50.0
 def median_spacing(ds: Dataset, max_steps: int = 256) -> float | None:
     """The median nearest-neighbour distance of present agents over at most `max_steps`
     evenly spread steps of every game; None when no two agents are ever present at once."""
-    eye = np.eye(ds.n_agents, dtype=bool)
-    near = []
-    for g in range(ds.n_games):
-        n = int(ds.length[g])
-        ks = np.unique(np.linspace(0, n - 1, min(n, max_steps)).astype(np.int64))
-        pos = ds.agent_pos[g, ks].astype(np.float64)
-        here = ds.agent_present[g, ks].astype(bool)
-        d = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)
-        d = np.where(here[:, :, None] & here[:, None, :] & ~eye, d, np.inf).min(axis=-1)
-        near.append(d[here & np.isfinite(d)])
-    near_all = np.concatenate(near) if near else np.zeros(0)
-    return float(np.median(near_all)) if near_all.size else None
+    near = np.concatenate([nearest_distances(ds, g, max_steps) for g in range(ds.n_games)])
+    return float(np.median(near)) if near.size else None
 
 
 def locate(ds: Dataset, agent: list[Any], t: np.ndarray) -> tuple[np.ndarray, ...]:

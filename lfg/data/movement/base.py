@@ -202,7 +202,7 @@ def tracks_to_dataset(
         "source": f"movement:{model}",
         "package_version": lfg.__version__,
         "movement_model": model,
-        "settings": _jsonable(asdict(settings)),
+        "settings": asdict(settings),  # made JSON by the Parquet writer
         "units": units,
         "key": np.asarray(jax.random.key_data(seed_key)).tolist(),
         "game_params": game_params,
@@ -222,13 +222,3 @@ def tracks_to_dataset(
     )
     ds.validate()
     return ds
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    return x
