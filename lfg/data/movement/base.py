@@ -33,6 +33,7 @@ __all__ = [
     "default_present",
     "draw_int",
     "draw_uniform",
+    "game_keys",
     "range_arrays",
     "record_every_step",
     "tracks_to_dataset",
@@ -145,6 +146,13 @@ class MovementModel(Protocol):
     def simulate(self, key: jax.Array, n_games: int) -> Dataset:
         """`n_games` games; game g depends only on (key, g)."""
         ...
+
+
+def game_keys(key: jax.Array, n_games: int) -> jax.Array:
+    """(G,) one key per game, `fold_in(key, g)`: game g depends only on (key, g), whatever
+    the number of games. Raises `LfgError("n_games")` unless n_games >= 1."""
+    n = check_int(n_games, "n_games", 1)
+    return jax.vmap(lambda g: jax.random.fold_in(key, g))(jnp.arange(n))
 
 
 def record_every_step(

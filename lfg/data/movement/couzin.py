@@ -28,9 +28,10 @@ from lfg.data.movement.base import (
     Uniform,
     check_ranges,
     check_slots,
+    game_keys,
     tracks_to_dataset,
 )
-from lfg.errors import LfgError, check_int
+from lfg.errors import LfgError
 
 __all__ = ["CouzinModel", "StepParams", "leaders", "perceive", "step"]
 
@@ -289,8 +290,7 @@ class CouzinModel:
 
     def simulate(self, key: jax.Array, n_games: int) -> Dataset:
         """`n_games` games of (n_steps, n_agents); game g depends only on (key, g)."""
-        n = check_int(n_games, "n_games", 1)
-        keys = jax.vmap(lambda g: jax.random.fold_in(key, g))(jnp.arange(n))
+        keys = game_keys(key, n_games)
         games = jax.vmap(lambda k: self._draw(jax.random.fold_in(k, 0)))(keys)
         sim_keys = jax.vmap(lambda k: jax.random.fold_in(k, 1))(keys)
         pos, lab = _games(games, sim_keys, self.n_agents, self.n_steps)

@@ -41,10 +41,11 @@ from lfg.data.movement.base import (
     check_slots,
     draw_int,
     draw_uniform,
+    game_keys,
     range_arrays,
     tracks_to_dataset,
 )
-from lfg.errors import LfgError, check_int
+from lfg.errors import LfgError
 
 __all__ = ["MAX_DELAY", "DelayedFollowingModel"]
 
@@ -152,8 +153,7 @@ class DelayedFollowingModel:
 
     def simulate(self, key: jax.Array, n_games: int) -> Dataset:
         """`n_games` flocks; game g depends only on (key, g)."""
-        check_int(n_games, "n_games", 1)
-        keys = jax.vmap(lambda g: jax.random.fold_in(key, g))(jnp.arange(n_games))
+        keys = game_keys(key, n_games)
         params, stride, pos, leader = _simulate(
             range_arrays(self), keys, self.n_agents, self.n_steps, MAX_DELAY
         )

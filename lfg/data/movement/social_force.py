@@ -40,11 +40,12 @@ from lfg.data.movement.base import (
     check_slots,
     draw_int,
     draw_uniform,
+    game_keys,
     range_arrays,
     record_every_step,
     tracks_to_dataset,
 )
-from lfg.errors import LfgError, check_int
+from lfg.errors import LfgError
 
 __all__ = ["SocialForceModel"]
 
@@ -176,8 +177,7 @@ class SocialForceModel:
 
     def simulate(self, key: jax.Array, n_games: int) -> Dataset:
         """`n_games` games; game g depends only on (key, g)."""
-        check_int(n_games, "n_games", 1)
-        keys = jax.vmap(lambda g: jax.random.fold_in(key, g))(jnp.arange(n_games))
+        keys = game_keys(key, n_games)
         out = _simulate_jit(range_arrays(self), keys, self.dt, self.n_agents, self.n_steps)
         game, pos, present = jax.tree.map(np.asarray, out)
         stride, _ = record_every_step(keys, self.record_every, self.n_steps)
